@@ -1,0 +1,13 @@
+//! trussclimb: single-step and whole-climb motion planning for biped climbing robots
+//! (Climbot-5D/6D) in spatial trusses, verified in rapier physics.
+//!
+//! Data flows top to bottom: `world` → `robot` → `collision` → `plan` → `sim` → `record`.
+//! The planner never calls rapier and `sim` never calls the planner; they meet only through
+//! the plan file (`plan::file`) and the world.
+
+pub mod collision;
+pub mod plan;
+pub mod record;
+pub mod robot;
+pub mod sim;
+pub mod world;

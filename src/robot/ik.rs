@@ -1,0 +1,258 @@
+//! Analytic inverse kinematics of Climbot-5D (I–T–T–T–I) and Climbot-6D (I–T–T–I–T–I) with
+//! a g1 base, in the product-of-exponentials form read off the URDF at zero configuration.
+//!
+//! At zero every joint axis lies on the base z axis (I-joints along it, T-joints across it,
+//! parallel to x), so with physical angles θ_j = s_j·q_j (s_j = ±1 the axis sign)
+//!   5D: R = Rz(θ1)·Rx(θ2+θ3+θ4)·Rz(θ5)·R0,   6D: R = Rz(θ1)·Rx(θ2+θ3)·Rz(θ4)·Rx(θ5)·Rz(θ6)·R0,
+//! and the wrist point W (on the t3 axis) depends on θ1..θ3 only: a base rotation branch,
+//! a planar two-link elbow, then the wrist (5D: one in-plane angle and the gripper roll;
+//! 6D: a Z–X–Z spherical wrist with two branches). A g2 base is handled by the caller as the
+//! inverse transform with this same solver.
+
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
+
+use super::tree::{Edge, RootedTree};
+use super::{Dims, JointInfo, RobotKind};
+
+/// Most actuated joints of a supported robot.
+pub const MAX_DOF: usize = 6;
+const MAX_SOLUTIONS: usize = 8;
+/// A returned solution must reproduce the target within this (m, and rad per axis column).
+const ACCEPT_TOL: f64 = 1e-7;
+
+/// Up to 8 IK solutions, without allocation.
+#[derive(Clone, Debug)]
+pub struct IkSolutions {
+    pub dof: usize,
+    pub n: usize,
+    pub q: [[f64; MAX_DOF]; MAX_SOLUTIONS],
+}
+
+impl Default for IkSolutions {
+    fn default() -> Self {
+        IkSolutions { dof: 0, n: 0, q: [[0.0; MAX_DOF]; MAX_SOLUTIONS] }
+    }
+}
+
+impl IkSolutions {
+    pub fn len(&self) -> usize {
+        self.n
+    }
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+    pub fn iter(&self) -> impl Iterator<Item = &[f64]> {
+        self.q[..self.n].iter().map(move |q| &q[..self.dof])
+    }
+    pub fn get(&self, i: usize) -> &[f64] {
+        &self.q[i][..self.dof]
+    }
+    fn push(&mut self, q: &[f64]) {
+        let dup = self.iter().any(|s| s.iter().zip(q).all(|(a, b)| (a - b).abs() < 1e-9));
+        if !dup && self.n < MAX_SOLUTIONS {
+            self.q[self.n][..q.len()].copy_from_slice(q);
+            self.n += 1;
+        }
+    }
+}
+
+/// One joint of the g1-rooted chain as a screw at zero configuration.
+#[derive(Clone, Debug)]
+struct Screw {
+    /// Actuated joint index (URDF order).
+    joint: usize,
+    axis: Unit<Vector3<f64>>,
+    point: Point3<f64>,
+    /// s_j: physical angle θ = s·q about the canonical axis (+z or +x).
+    sign: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct IkModel {
+    pub kind: RobotKind,
+    pub dims: Dims,
+    /// Chain order, base → tip.
+    screws: Vec<Screw>,
+    /// Tip (swing grasp frame) at zero configuration.
+    tip0: Isometry3<f64>,
+    /// Unit vector from the tip to the wrist point, in the tip frame.
+    wrist_dir_tip: Vector3<f64>,
+    /// Heights of t1, t2, t3 on the base z axis.
+    h: [f64; 3],
+}
+
+fn wrap(a: f64) -> f64 {
+    let mut x = a % std::f64::consts::TAU;
+    if x > std::f64::consts::PI {
+        x -= std::f64::consts::TAU;
+    } else if x <= -std::f64::consts::PI {
+        x += std::f64::consts::TAU;
+    }
+    x
+}
+
+impl IkModel {
+    /// Reads the screws off the tree rooted at g1_grasp and checks the structure.
+    pub fn from_tree(tree: &RootedTree, n_links: usize, dof: usize, tip_link: usize) -> Result<IkModel, String> {
+        let zero = vec![0.0; dof];
+        let mut poses = vec![Isometry3::identity(); n_links];
+        tree.poses_into(&zero, &mut poses);
+        // Walk from the tip back to the root to get the chain's joints in order.
+        let parent_edge = |link: usize| tree.order.iter().find(|(l, ..)| *l == link);
+        let mut chain = Vec::new();
+        let mut link = tip_link;
+        while let Some((l, parent, edge, _)) = parent_edge(link) {
+            match edge {
+                Edge::Forward { axis, joint, .. } => chain.push((*joint, poses[*l] * axis.into_inner(), poses[*l].translation.vector, 1.0)),
+                Edge::Reversed { axis, joint, .. } => {
+                    chain.push((*joint, poses[*parent] * axis.into_inner(), poses[*parent].translation.vector, -1.0))
+                }
+                _ => {}
+            }
+            link = *parent;
+        }
+        if link != tree.root {
+            return Err("g2_grasp is not connected to g1_grasp".into());
+        }
+        chain.reverse();
+        if chain.len() != dof {
+            return Err(format!("{dof} actuated joints but {} between the grasp frames", chain.len()));
+        }
+        let (kind, pattern): (RobotKind, &[u8]) = match dof {
+            5 => (RobotKind::Climbot5D, b"ITTTI"),
+            6 => (RobotKind::Climbot6D, b"ITTITI"),
+            _ => return Err(format!("{dof} actuated joints: only Climbot-5D (5) and Climbot-6D (6) are supported")),
+        };
+        let mut screws = Vec::new();
+        let mut t_heights = Vec::new();
+        for ((joint, axis, p, dir_sign), kind_c) in chain.iter().zip(pattern) {
+            let axis = Unit::new_normalize(*axis * *dir_sign);
+            if p.x.abs() > 1e-9 || p.y.abs() > 1e-9 {
+                return Err("at zero configuration every joint must lie on the base z axis".into());
+            }
+            let canonical = if *kind_c == b'I' { Vector3::z() } else { Vector3::x() };
+            let c = axis.dot(&canonical);
+            if (c.abs() - 1.0).abs() > 1e-9 {
+                return Err(format!(
+                    "joint {}: the {} pattern needs I-joints along the link (z) and T-joints along x",
+                    joint,
+                    std::str::from_utf8(pattern).unwrap_or("")
+                ));
+            }
+            if *kind_c == b'T' {
+                t_heights.push(p.z);
+            }
+            screws.push(Screw { joint: *joint, axis, point: Point3::from(*p), sign: c.signum() });
+        }
+        let tip0 = poses[tip_link];
+        let h = [t_heights[0], t_heights[1], t_heights[2]];
+        let l4 = (tip0.translation.vector - Vector3::new(0.0, 0.0, h[2])).norm();
+        let dims = Dims { l1: h[0], l2: h[1] - h[0], l3: h[2] - h[1], l4 };
+        if !(dims.l2 > 1e-6 && dims.l3 > 1e-6 && dims.l4 > 1e-6) {
+            return Err("the T-joints must be in order with positive link lengths".into());
+        }
+        let wrist_dir_tip = tip0.rotation.inverse() * (Vector3::new(0.0, 0.0, h[2]) - tip0.translation.vector) / l4;
+        Ok(IkModel { kind, dims, screws, tip0, wrist_dir_tip, h })
+    }
+
+    /// Swing grasp frame in the g1 grasp frame (product of exponentials).
+    pub fn tip_pose(&self, q: &[f64]) -> Isometry3<f64> {
+        let mut t = Isometry3::identity();
+        for s in &self.screws {
+            let r = UnitQuaternion::from_axis_angle(&s.axis, q[s.joint]);
+            let p = s.point.coords;
+            t *= Translation3::from(p) * r * Translation3::from(-p);
+        }
+        t * self.tip0
+    }
+
+    /// All solutions within limits that reproduce `target` (g1 base).
+    pub fn solve(&self, target: &Isometry3<f64>, joints: &[JointInfo], out: &mut IkSolutions) {
+        out.n = 0;
+        out.dof = self.screws.len();
+        let r = target.rotation.to_rotation_matrix();
+        let p = target.translation.vector;
+        if !p.iter().all(|v| v.is_finite()) || !r.matrix().iter().all(|v| v.is_finite()) {
+            return;
+        }
+        let w = p + r * self.wrist_dir_tip * self.dims.l4;
+        let (l2, l3) = (self.dims.l2, self.dims.l3);
+        let radial = (w.x * w.x + w.y * w.y).sqrt();
+        // Base rotation: the arm plane (y–z at zero) must contain W (and, 5D, the tip).
+        let theta1_0 = if radial > 1e-12 {
+            (-w.x).atan2(w.y)
+        } else {
+            let d = p - w;
+            if (d.x * d.x + d.y * d.y).sqrt() > 1e-12 { (-d.x).atan2(d.y) } else { 0.0 }
+        };
+        let r0t = self.tip0.rotation.to_rotation_matrix().inverse();
+        for branch in 0..2 {
+            let theta1 = theta1_0 + branch as f64 * std::f64::consts::PI;
+            let rz1_inv = Rotation3::from_axis_angle(&Vector3::z_axis(), -theta1);
+            let wp = rz1_inv * w; // in the arm plane: wp.x ≈ 0
+            let (u, v) = (-wp.y, wp.z - self.h[0]);
+            let c3 = (u * u + v * v - l2 * l2 - l3 * l3) / (2.0 * l2 * l3);
+            if c3.abs() > 1.0 + 1e-12 {
+                continue;
+            }
+            let c3 = c3.clamp(-1.0, 1.0);
+            for elbow in [1.0, -1.0] {
+                let theta3 = elbow * c3.acos();
+                let theta2 = u.atan2(v) - (l3 * theta3.sin()).atan2(l2 + l3 * theta3.cos());
+                let m = Rotation3::from_axis_angle(&Vector3::x_axis(), -(theta2 + theta3)) * rz1_inv * r * r0t;
+                let mut th = [theta1, theta2, theta3, 0.0, 0.0, 0.0];
+                match self.kind {
+                    RobotKind::Climbot5D => {
+                        // m = Rx(θ4)·Rz(θ5): θ4 from the image of z, θ5 from the rest.
+                        let mz = m * Vector3::z();
+                        th[3] = (-mz.y).atan2(mz.z);
+                        let rz = Rotation3::from_axis_angle(&Vector3::x_axis(), -th[3]) * m;
+                        th[4] = rz[(1, 0)].atan2(rz[(0, 0)]);
+                        self.accept(&th[..5], target, joints, out);
+                    }
+                    RobotKind::Climbot6D => {
+                        // m = Rz(a)·Rx(b)·Rz(c), the Z–X–Z spherical wrist.
+                        let cb = m[(2, 2)].clamp(-1.0, 1.0);
+                        let sb = (1.0 - cb * cb).sqrt();
+                        if sb < 1e-12 {
+                            // Wrist singular (i2 ∥ i3): only a + c is defined; take a = 0.
+                            th[3] = 0.0;
+                            th[4] = if cb > 0.0 { 0.0 } else { std::f64::consts::PI };
+                            th[5] = if cb > 0.0 { m[(1, 0)].atan2(m[(0, 0)]) } else { (-m[(1, 0)]).atan2(m[(0, 0)]) };
+                            self.accept(&th, target, joints, out);
+                        } else {
+                            for ws in [1.0, -1.0] {
+                                let s = ws * sb;
+                                th[3] = (m[(0, 2)] / s).atan2(-m[(1, 2)] / s);
+                                th[4] = s.atan2(cb);
+                                th[5] = (m[(2, 0)] / s).atan2(m[(2, 1)] / s);
+                                self.accept(&th, target, joints, out);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Converts physical angles to joint coordinates, applies limits, verifies by FK.
+    fn accept(&self, theta: &[f64], target: &Isometry3<f64>, joints: &[JointInfo], out: &mut IkSolutions) {
+        let mut q = [0.0; MAX_DOF];
+        for (s, th) in self.screws.iter().zip(theta) {
+            let v = wrap(s.sign * th);
+            let lim = &joints[s.joint];
+            if v < lim.lower - 1e-12 || v > lim.upper + 1e-12 {
+                return;
+            }
+            q[s.joint] = v.clamp(lim.lower, lim.upper);
+        }
+        let q = &q[..self.screws.len()];
+        let got = self.tip_pose(q);
+        let dp = (got.translation.vector - target.translation.vector).norm();
+        let (rg, rt) = (got.rotation.to_rotation_matrix(), target.rotation.to_rotation_matrix());
+        let dr = (rg.matrix() - rt.matrix()).abs().max();
+        if dp <= ACCEPT_TOL && dr <= ACCEPT_TOL {
+            out.push(q);
+        }
+    }
+}

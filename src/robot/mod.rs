@@ -1,0 +1,345 @@
+//! Climbot-5D/6D from URDF: the link tree rooted at either gripper, forward kinematics of
+//! every link, analytic inverse kinematics, joint limits and the links' collision shapes.
+//!
+//! The URDF is the only place robot geometry lives; every length used here is read from it.
+
+pub mod capsule;
+mod ik;
+mod tree;
+
+use std::path::Path;
+
+use nalgebra::{Isometry3, Point3, Unit, Vector3};
+
+pub use ik::{IkSolutions, MAX_DOF};
+use tree::{RootedTree, TreeJoint, urdf_pose_to_isometry};
+
+use crate::world::Gripper;
+use capsule::{Capsule, Shape};
+
+/// The built-in robot models, embedded in the binary.
+pub const BUILTIN: &[(&str, &str)] = &[
+    ("climbot5d", include_str!("../../urdf/climbot5d.urdf")),
+    ("climbot6d", include_str!("../../urdf/climbot6d.urdf")),
+];
+
+/// Which kinematic family a URDF belongs to (decides the IK and the task-space state).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RobotKind {
+    /// I–T–T–T–I: all links in one plane (eq. 13), orientation limited.
+    Climbot5D,
+    /// I–T–T–I–T–I: spherical wrist at t3, any orientation.
+    Climbot6D,
+}
+
+#[derive(thiserror::Error, Debug)]
+pub enum RobotError {
+    #[error("unknown robot \"{0}\" (built-in robots: climbot5d, climbot6d)")]
+    UnknownBuiltin(String),
+    #[error("{path}: cannot read URDF: {message}")]
+    Read { path: String, message: String },
+    #[error("{path}: {message}")]
+    Model { path: String, message: String },
+}
+
+/// An actuated joint (URDF order), with its URDF limits.
+#[derive(Clone, Debug)]
+pub struct JointInfo {
+    pub name: String,
+    pub lower: f64,
+    pub upper: f64,
+    /// rad/s
+    pub velocity: f64,
+    /// N·m
+    pub effort: f64,
+    pub parent_link: usize,
+    pub child_link: usize,
+}
+
+/// A URDF link with its collision shapes (in the link frame) and their bounding capsules.
+#[derive(Clone, Debug)]
+pub struct LinkInfo {
+    pub name: String,
+    pub shapes: Vec<(Shape, Isometry3<f64>)>,
+    /// Capsules that together contain every collision shape (link frame).
+    pub capsules: Vec<Capsule>,
+    /// Rigid group: links joined by fixed joints share one.
+    pub group: usize,
+}
+
+/// Arm lengths read from the URDF at zero configuration (DESIGN.md, "Robots").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dims {
+    /// g1_grasp → t1 axis
+    pub l1: f64,
+    pub l2: f64,
+    pub l3: f64,
+    /// t3 axis → g2_grasp
+    pub l4: f64,
+}
+
+impl Dims {
+    /// Radius of the simplified reach sphere (eq. 8–9): l2 + l3 + l4.
+    pub fn l234(&self) -> f64 {
+        self.l2 + self.l3 + self.l4
+    }
+}
+
+/// A robot loaded from URDF.
+#[derive(Clone, Debug)]
+pub struct Robot {
+    pub name: String,
+    pub kind: RobotKind,
+    pub urdf: urdf_rs::Robot,
+    pub urdf_text: String,
+    pub joints: Vec<JointInfo>,
+    pub links: Vec<LinkInfo>,
+    pub dims: Dims,
+    /// Indices of the grasp links `g1_grasp`, `g2_grasp`.
+    grasp_links: [usize; 2],
+    /// The tree rooted at g1_grasp and at g2_grasp.
+    trees: [RootedTree; 2],
+    /// Pairs of rigid groups joined directly by a joint (never checked against each other).
+    adjacent_groups: Vec<(usize, usize)>,
+    ik: ik::IkModel,
+}
+
+fn gi(g: Gripper) -> usize {
+    match g {
+        Gripper::G1 => 0,
+        Gripper::G2 => 1,
+    }
+}
+
+impl Robot {
+    /// A built-in model by name (`climbot5d`, `climbot6d`).
+    pub fn builtin(name: &str) -> Result<Robot, RobotError> {
+        let (_, text) =
+            BUILTIN.iter().find(|(n, _)| *n == name).ok_or_else(|| RobotError::UnknownBuiltin(name.into()))?;
+        Robot::from_urdf_str(text, &format!("urdf/{name}.urdf"))
+    }
+
+    /// A model from a URDF file.
+    pub fn from_urdf_file(path: &Path) -> Result<Robot, RobotError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| RobotError::Read { path: path.display().to_string(), message: e.to_string() })?;
+        Robot::from_urdf_str(&text, &path.display().to_string())
+    }
+
+    /// A model from URDF text; `path` only names it in errors.
+    pub fn from_urdf_str(text: &str, path: &str) -> Result<Robot, RobotError> {
+        let model_err = |message: String| RobotError::Model { path: path.into(), message };
+        let urdf = urdf_rs::read_from_string(text)
+            .map_err(|e| RobotError::Read { path: path.into(), message: e.to_string() })?;
+        let link_index = |name: &str| urdf.links.iter().position(|l| l.name == name);
+        let mut links = Vec::with_capacity(urdf.links.len());
+        for l in &urdf.links {
+            let mut shapes = Vec::new();
+            let mut capsules = Vec::new();
+            for c in &l.collision {
+                let origin = urdf_pose_to_isometry(&c.origin);
+                if !origin.translation.vector.iter().all(|v| v.is_finite()) {
+                    return Err(model_err(format!("link \"{}\": collision origin is not finite", l.name)));
+                }
+                let shape = capsule::shape_from_urdf(&c.geometry).ok_or_else(|| {
+                    model_err(format!(
+                        "link \"{}\": collision geometry must be a box, cylinder or sphere with positive finite sizes",
+                        l.name
+                    ))
+                })?;
+                capsules.extend(capsule::bounding_capsules(&shape, &origin));
+                shapes.push((shape, origin));
+            }
+            links.push(LinkInfo { name: l.name.clone(), shapes, capsules, group: 0 });
+        }
+        let mut joints = Vec::new();
+        let mut tree_joints = Vec::new();
+        for j in &urdf.joints {
+            let parent = link_index(&j.parent.link)
+                .ok_or_else(|| model_err(format!("joint \"{}\": unknown parent link \"{}\"", j.name, j.parent.link)))?;
+            let child = link_index(&j.child.link)
+                .ok_or_else(|| model_err(format!("joint \"{}\": unknown child link \"{}\"", j.name, j.child.link)))?;
+            let origin = urdf_pose_to_isometry(&j.origin);
+            let actuated = match j.joint_type {
+                urdf_rs::JointType::Fixed => None,
+                urdf_rs::JointType::Revolute => {
+                    let a = Vector3::from(j.axis.xyz.0);
+                    let axis = Unit::try_new(a, 1e-9)
+                        .filter(|_| a.iter().all(|v| v.is_finite()))
+                        .ok_or_else(|| model_err(format!("joint \"{}\": axis is zero or not finite", j.name)))?;
+                    let lim = &j.limit;
+                    let ok = [lim.lower, lim.upper, lim.velocity, lim.effort].iter().all(|v| v.is_finite())
+                        && lim.lower < lim.upper
+                        && lim.velocity > 0.0
+                        && lim.effort > 0.0;
+                    if !ok {
+                        return Err(model_err(format!(
+                            "joint \"{}\": needs finite limits with lower < upper, velocity > 0 and effort > 0",
+                            j.name
+                        )));
+                    }
+                    joints.push(JointInfo {
+                        name: j.name.clone(),
+                        lower: lim.lower,
+                        upper: lim.upper,
+                        velocity: lim.velocity,
+                        effort: lim.effort,
+                        parent_link: parent,
+                        child_link: child,
+                    });
+                    Some((joints.len() - 1, axis))
+                }
+                ref other => {
+                    return Err(model_err(format!(
+                        "joint \"{}\": type {other:?} is not supported (revolute or fixed only)",
+                        j.name
+                    )));
+                }
+            };
+            tree_joints.push(TreeJoint { parent, child, origin, actuated });
+        }
+        if tree_joints.len() + 1 != links.len() {
+            return Err(model_err(format!(
+                "{} links and {} joints do not form a tree",
+                links.len(),
+                tree_joints.len()
+            )));
+        }
+        let g1 = link_index("g1_grasp").ok_or_else(|| model_err("no link \"g1_grasp\"".into()))?;
+        let g2 = link_index("g2_grasp").ok_or_else(|| model_err("no link \"g2_grasp\"".into()))?;
+        let trees = [RootedTree::new(links.len(), &tree_joints, g1), RootedTree::new(links.len(), &tree_joints, g2)];
+        if trees[0].order.len() + 1 != links.len() {
+            return Err(model_err("the links are not connected into one tree".into()));
+        }
+        // Rigid groups: union over fixed joints.
+        let mut group: Vec<usize> = (0..links.len()).collect();
+        fn find(g: &mut [usize], i: usize) -> usize {
+            let mut r = i;
+            while g[r] != r {
+                r = g[r];
+            }
+            g[i] = r;
+            r
+        }
+        for tj in tree_joints.iter().filter(|t| t.actuated.is_none()) {
+            let (a, b) = (find(&mut group, tj.parent), find(&mut group, tj.child));
+            group[a.max(b)] = a.min(b);
+        }
+        let mut adjacent_groups = Vec::new();
+        for i in 0..links.len() {
+            links[i].group = find(&mut group, i);
+        }
+        for tj in tree_joints.iter().filter(|t| t.actuated.is_some()) {
+            let (a, b) = (links[tj.parent].group, links[tj.child].group);
+            adjacent_groups.push((a.min(b), a.max(b)));
+        }
+        let ik = ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2).map_err(model_err)?;
+        let kind = ik.kind;
+        let dims = ik.dims;
+        Ok(Robot {
+            name: urdf.name.clone(),
+            kind,
+            urdf,
+            urdf_text: text.to_string(),
+            joints,
+            links,
+            dims,
+            grasp_links: [g1, g2],
+            trees,
+            adjacent_groups,
+            ik,
+        })
+    }
+
+    /// Number of actuated joints.
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Index of a link by URDF name.
+    pub fn link_index(&self, name: &str) -> Option<usize> {
+        self.links.iter().position(|l| l.name == name)
+    }
+
+    /// The grasp link of a gripper.
+    pub fn grasp_link(&self, g: Gripper) -> usize {
+        self.grasp_links[gi(g)]
+    }
+
+    /// Whether two rigid groups are joined directly by a joint (or are the same group).
+    pub fn groups_adjacent(&self, a: usize, b: usize) -> bool {
+        a == b || self.adjacent_groups.contains(&(a.min(b), a.max(b)))
+    }
+
+    /// Forward kinematics of every link frame (original URDF frames), expressed in the base
+    /// gripper's grasp frame, indexed like `self.links`. `q` in URDF joint order.
+    pub fn link_poses(&self, base: Gripper, q: &[f64]) -> Vec<Isometry3<f64>> {
+        let mut out = vec![Isometry3::identity(); self.links.len()];
+        self.link_poses_into(base, q, &mut out);
+        out
+    }
+
+    /// `link_poses` into a caller-owned buffer of `links.len()` poses (no allocation).
+    pub fn link_poses_into(&self, base: Gripper, q: &[f64], out: &mut [Isometry3<f64>]) {
+        self.trees[gi(base)].poses_into(q, out);
+    }
+
+    /// The swinging gripper's grasp frame in the base gripper's grasp frame.
+    pub fn swing_pose(&self, base: Gripper, q: &[f64]) -> Isometry3<f64> {
+        let t = self.ik.tip_pose(q);
+        match base {
+            Gripper::G1 => t,
+            Gripper::G2 => t.inverse(),
+        }
+    }
+
+    /// Every IK solution within joint limits for the swinging gripper's grasp frame at
+    /// `target` (in the base grasp frame). For a g2 base this is the g1-base IK of the
+    /// inverted transform: the same joints, seen from the other end.
+    pub fn ik(&self, base: Gripper, target: &Isometry3<f64>, out: &mut IkSolutions) {
+        let t = match base {
+            Gripper::G1 => *target,
+            Gripper::G2 => target.inverse(),
+        };
+        self.ik.solve(&t, &self.joints, out);
+    }
+
+    /// IK solutions as vectors (convenience for non-hot paths).
+    pub fn ik_all(&self, base: Gripper, target: &Isometry3<f64>) -> Vec<Vec<f64>> {
+        let mut s = IkSolutions::default();
+        self.ik(base, target, &mut s);
+        s.iter().map(|q| q[..self.dof()].to_vec()).collect()
+    }
+
+    /// Whether `q` is within the URDF position limits.
+    pub fn within_limits(&self, q: &[f64]) -> bool {
+        q.iter().zip(&self.joints).all(|(v, j)| *v >= j.lower && *v <= j.upper)
+    }
+
+    /// The URDF re-rooted at the base gripper's grasp link, for simulators that need the
+    /// base as the tree root (joint names and coordinates unchanged), and the offset of every
+    /// link's new frame: new frame = URDF frame · offset.
+    pub fn rerooted_urdf(&self, base: Gripper) -> (urdf_rs::Robot, Vec<Isometry3<f64>>) {
+        let tree = &self.trees[gi(base)];
+        (tree::reroot_urdf(&self.urdf, tree), tree.urdf_frame_offsets(self.links.len()))
+    }
+
+    /// The centre of the simplified reach sphere in the base frame (eq. 8–9: (0, 0, l1)).
+    pub fn reach_centre(&self) -> Point3<f64> {
+        Point3::new(0.0, 0.0, self.dims.l1)
+    }
+}
+
+/// The nearest of several configurations to `reference` (largest joint difference).
+pub fn nearest<'a>(solutions: impl IntoIterator<Item = &'a [f64]>, reference: &[f64]) -> Option<&'a [f64]> {
+    solutions.into_iter().min_by(|a, b| {
+        let da = joint_distance_inf(a, reference);
+        let db = joint_distance_inf(b, reference);
+        da.total_cmp(&db)
+    })
+}
+
+/// max |a_i − b_i|
+pub fn joint_distance_inf(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}

@@ -1,0 +1,158 @@
+//! Kinematics of both robots against independent references: FK by the link tree vs the
+//! product of exponentials, IK round trips, re-rooting, eq. 13.
+
+use nalgebra::{Isometry3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use trussclimb::robot::{Robot, RobotKind};
+use trussclimb::world::Gripper;
+
+fn robots() -> Vec<Robot> {
+    vec![Robot::builtin("climbot5d").unwrap(), Robot::builtin("climbot6d").unwrap()]
+}
+
+fn random_q(robot: &Robot, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    robot.joints.iter().map(|j| rng.gen_range(j.lower..j.upper)).collect()
+}
+
+fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
+    let dp = (a.translation.vector - b.translation.vector).norm();
+    let dr = a.rotation.angle_to(&b.rotation);
+    (dp, dr)
+}
+
+fn angle_diff(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(std::f64::consts::TAU);
+    d.min(std::f64::consts::TAU - d)
+}
+
+/// Distance of q from the IK singularities: wrist on the base axis, straight elbow, and
+/// (6D) i2 ∥ i3.
+fn singularity_margin(robot: &Robot, q: &[f64]) -> f64 {
+    let poses = robot.link_poses(Gripper::G1, q);
+    let tip = poses[robot.grasp_link(Gripper::G2)];
+    let w = tip.translation.vector + tip.rotation * Vector3::z() * robot.dims.l4;
+    let radial = (w.x * w.x + w.y * w.y).sqrt();
+    let elbow = q[2].sin().abs();
+    let mut m = radial.min(elbow);
+    if robot.kind == RobotKind::Climbot6D {
+        m = m.min(q[4].sin().abs());
+    }
+    m
+}
+
+#[test]
+fn ik_round_trip_contains_every_sampled_configuration_for_both_bases() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for robot in robots() {
+        for base in [Gripper::G1, Gripper::G2] {
+            let (mut tested, mut skipped, mut solutions) = (0, 0, 0);
+            while tested < 10_000 {
+                let q = random_q(&robot, &mut rng);
+                if singularity_margin(&robot, &q) < 1e-6 {
+                    skipped += 1;
+                    continue;
+                }
+                tested += 1;
+                let target = robot.swing_pose(base, &q);
+                let sols = robot.ik_all(base, &target);
+                solutions += sols.len();
+                let max = if robot.kind == RobotKind::Climbot5D { 4 } else { 8 };
+                assert!(sols.len() <= max, "{} solutions", sols.len());
+                let found = sols.iter().any(|s| s.iter().zip(&q).all(|(a, b)| angle_diff(*a, *b) < 1e-7));
+                assert!(found, "{} base {:?}: q = {q:?} not among {sols:?}", robot.name, base);
+                for s in &sols {
+                    assert!(robot.within_limits(s));
+                    let (dp, dr) = pose_error(&robot.swing_pose(base, s), &target);
+                    assert!(dp < 1e-9 && dr < 1e-9, "solution error {dp} m {dr} rad");
+                }
+            }
+            println!(
+                "{} base {:?}: {tested} configurations, {skipped} skipped within 1e-6 of a singularity, {:.2} solutions each",
+                robot.name,
+                base,
+                solutions as f64 / tested as f64
+            );
+        }
+    }
+}
+
+#[test]
+fn tree_fk_matches_product_of_exponentials_and_reroots_to_identity() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    for robot in robots() {
+        let (g1, g2) = (robot.grasp_link(Gripper::G1), robot.grasp_link(Gripper::G2));
+        for _ in 0..2000 {
+            let q = random_q(&robot, &mut rng);
+            let from_g1 = robot.link_poses(Gripper::G1, &q);
+            let from_g2 = robot.link_poses(Gripper::G2, &q);
+            // Tree FK (g1 root) vs the IK model's product of exponentials.
+            let (dp, dr) = pose_error(&from_g1[g2], &robot.swing_pose(Gripper::G1, &q));
+            assert!(dp < 1e-12 && dr < 1e-12);
+            // T_g1→g2 · T_g2→g1 = I, from two independently rooted trees.
+            let id = from_g1[g2] * from_g2[g1];
+            assert!(id.translation.vector.norm() < 1e-12 && id.rotation.angle() < 1e-12);
+            // Every link agrees between the two roots.
+            for (a, b) in from_g1.iter().zip(&from_g2) {
+                let (dp, dr) = pose_error(a, &(from_g1[g2] * b));
+                assert!(dp < 1e-12 && dr < 1e-12);
+            }
+        }
+    }
+}
+
+#[test]
+fn climbot5d_satisfies_eq13_in_every_configuration() {
+    let robot = Robot::builtin("climbot5d").unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    for base in [Gripper::G1, Gripper::G2] {
+        for _ in 0..10_000 {
+            let q = random_q(&robot, &mut rng);
+            let t = robot.swing_pose(base, &q);
+            let (n, a) = (t.rotation * Vector3::x(), t.rotation * Vector3::z());
+            let p = t.translation.vector;
+            if (p.x * p.x + p.y * p.y).sqrt() < 1e-9 {
+                continue;
+            }
+            let beta = p.y.atan2(p.x);
+            let m = Vector3::new(-beta.sin(), beta.cos(), 0.0);
+            assert!(a.dot(&n).abs() < 1e-9, "a·n = {}", a.dot(&n));
+            assert!(a.dot(&m).abs() < 1e-9, "a·m = {}", a.dot(&m));
+        }
+    }
+}
+
+#[test]
+fn rerooted_urdf_is_the_same_robot_seen_from_g2() {
+    let mut rng = ChaCha8Rng::seed_from_u64(10);
+    for robot in robots() {
+        let (urdf, offsets) = robot.rerooted_urdf(Gripper::G2);
+        let text = urdf_rs::write_to_string(&urdf).unwrap();
+        let again = Robot::from_urdf_str(&text, "rerooted").unwrap();
+        // The re-rooted file's tree has g2_grasp as its root (no parent).
+        assert!(urdf.joints.iter().all(|j| j.child.link != "g2_grasp"));
+        for _ in 0..500 {
+            let q = random_q(&robot, &mut rng);
+            let orig = robot.link_poses(Gripper::G2, &q);
+            let moved = again.link_poses(Gripper::G2, &q);
+            for (i, l) in robot.links.iter().enumerate() {
+                let j = again.link_index(&l.name).unwrap();
+                let (dp, dr) = pose_error(&(orig[i] * offsets[i]), &moved[j]);
+                assert!(dp < 1e-9 && dr < 1e-9, "link {} off by {dp} m {dr} rad", l.name);
+            }
+        }
+    }
+}
+
+#[test]
+fn zero_configuration_stands_straight_with_the_design_lengths() {
+    for robot in robots() {
+        let t = robot.swing_pose(Gripper::G1, &vec![0.0; robot.dof()]);
+        assert!((t.translation.vector - Vector3::new(0.0, 0.0, 1.10)).norm() < 1e-12);
+        assert!((t.rotation * Vector3::z() + Vector3::z()).norm() < 1e-12);
+        assert!((t.rotation * Vector3::x() - Vector3::x()).norm() < 1e-12);
+        let d = robot.dims;
+        assert!((d.l1 - 0.25).abs() < 1e-12 && (d.l2 - 0.3).abs() < 1e-12);
+        assert!((d.l3 - 0.3).abs() < 1e-12 && (d.l4 - 0.25).abs() < 1e-12);
+    }
+}
