@@ -1,0 +1,218 @@
+//! `trussclimb replay`: what a recording holds, read front to back so that a file cut at any
+//! byte (a crash, a full disk) yields everything up to its last complete chunk.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+use mcap::read::{ChunkReader, LinearReader, Options};
+use mcap::records::Record;
+use serde::Serialize;
+
+use super::time::sim_time_s;
+use super::writer::{END_META_NAME, STATUS_COMPLETE};
+use super::{RecordError, topic};
+
+/// One topic of a recording.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TopicSummary {
+    pub topic: String,
+    /// Schema name, e.g. `foxglove.SceneUpdate`; empty for a schemaless channel.
+    pub schema_name: String,
+    /// Schema encoding, e.g. `protobuf` or `jsonschema`.
+    pub schema_encoding: String,
+    /// Message encoding, e.g. `protobuf` or `json`.
+    pub message_encoding: String,
+    pub message_count: u64,
+    /// First and last log time, ns since the Unix epoch.
+    pub first_log_time_ns: u64,
+    pub last_log_time_ns: u64,
+    /// The same as simulation time, seconds.
+    pub first_time_s: f64,
+    pub last_time_s: f64,
+}
+
+/// One attachment of a recording.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct AttachmentSummary {
+    pub name: String,
+    pub media_type: String,
+    pub size: usize,
+}
+
+/// What a recording holds (the output of `trussclimb replay`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReplaySummary {
+    pub path: PathBuf,
+    /// The writer library from the MCAP header.
+    pub library: String,
+    pub profile: String,
+    /// The file ends before its footer (cut or still being written): only the complete
+    /// chunks before the cut are counted.
+    pub truncated: bool,
+    /// Why reading stopped before the end, if it did.
+    pub stopped_by: Option<String>,
+    /// The recorder finished it (`Recorder::finish`), rather than abandoning it.
+    pub complete: bool,
+    /// Complete chunks read.
+    pub chunk_count: u64,
+    pub message_count: u64,
+    /// By topic name.
+    pub topics: Vec<TopicSummary>,
+    /// Metadata records by name.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    pub attachments: Vec<AttachmentSummary>,
+    /// The `verdict` of the last `/verdict` message, if any.
+    pub verdict: Option<serde_json::Value>,
+    /// Messages on `/contacts`.
+    pub contact_count: u64,
+}
+
+/// Accumulates records in file order.
+#[derive(Default)]
+struct Scan {
+    library: String,
+    profile: String,
+    schemas: HashMap<u16, (String, String)>,
+    channels: HashMap<u16, (String, u16, String)>,
+    topics: BTreeMap<String, TopicSummary>,
+    metadata: BTreeMap<String, BTreeMap<String, String>>,
+    attachments: Vec<AttachmentSummary>,
+    verdict: Option<serde_json::Value>,
+    chunks: u64,
+    messages: u64,
+    footer: bool,
+}
+
+impl Scan {
+    /// Applies one record outside or inside a chunk.
+    fn apply(&mut self, record: Record<'_>) -> Result<(), String> {
+        match record {
+            Record::Header(h) => {
+                self.library = h.library;
+                self.profile = h.profile;
+            }
+            Record::Schema { header, .. } => {
+                self.schemas
+                    .insert(header.id, (header.name, header.encoding));
+            }
+            Record::Channel(c) => {
+                self.channels
+                    .insert(c.id, (c.topic, c.schema_id, c.message_encoding));
+            }
+            Record::Message { header, data } => {
+                let (topic, schema_id, encoding) = self
+                    .channels
+                    .get(&header.channel_id)
+                    .ok_or_else(|| format!("message on unknown channel {}", header.channel_id))?;
+                let (schema_name, schema_encoding) =
+                    self.schemas.get(schema_id).cloned().unwrap_or_default();
+                let t = header.log_time;
+                let entry = self
+                    .topics
+                    .entry(topic.clone())
+                    .or_insert_with(|| TopicSummary {
+                        topic: topic.clone(),
+                        schema_name,
+                        schema_encoding,
+                        message_encoding: encoding.clone(),
+                        message_count: 0,
+                        first_log_time_ns: t,
+                        last_log_time_ns: t,
+                        first_time_s: sim_time_s(t),
+                        last_time_s: sim_time_s(t),
+                    });
+                entry.message_count += 1;
+                entry.first_log_time_ns = entry.first_log_time_ns.min(t);
+                entry.last_log_time_ns = entry.last_log_time_ns.max(t);
+                entry.first_time_s = sim_time_s(entry.first_log_time_ns);
+                entry.last_time_s = sim_time_s(entry.last_log_time_ns);
+                if topic == topic::VERDICT {
+                    let v: serde_json::Value = serde_json::from_slice(&data)
+                        .map_err(|e| format!("{}: bad JSON: {e}", topic::VERDICT))?;
+                    self.verdict = v.get("verdict").cloned();
+                }
+                self.messages += 1;
+            }
+            Record::Chunk { header, data } => {
+                // A chunk counts only if it decodes whole.
+                let records = ChunkReader::new(header, &data)
+                    .and_then(|r| r.collect::<Result<Vec<_>, _>>())
+                    .map_err(|e| format!("chunk {}: {e}", self.chunks + 1))?;
+                for r in records {
+                    self.apply(r)?;
+                }
+                self.chunks += 1;
+            }
+            Record::Attachment { header, data, .. } => self.attachments.push(AttachmentSummary {
+                name: header.name,
+                media_type: header.media_type,
+                size: data.len(),
+            }),
+            Record::Metadata(m) => {
+                self.metadata.insert(m.name, m.metadata);
+            }
+            Record::Footer(_) => self.footer = true,
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+/// Reads what `path` holds: topics with schema, encodings, counts and time range, metadata,
+/// attachments, the verdict and the contact count. A file cut at any byte is read up to its
+/// last complete chunk and marked `truncated`; a file that is not MCAP is an error.
+pub fn replay_summary(path: &Path) -> Result<ReplaySummary, RecordError> {
+    let data = std::fs::read(path).map_err(|source| RecordError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let not_mcap = |reason: &str| RecordError::NotMcap {
+        path: path.to_path_buf(),
+        reason: reason.to_string(),
+    };
+    let magic = mcap::MAGIC;
+    // A prefix of the magic is an empty, truncated recording; anything else there is not MCAP.
+    if !data.starts_with(magic) && !magic.starts_with(&data) {
+        return Err(not_mcap("no MCAP magic at the start"));
+    }
+    let mut scan = Scan::default();
+    let mut stopped_by = None;
+    if data.len() >= magic.len() {
+        let reader = LinearReader::new_with_options(&data, Options::IgnoreEndMagic.into())
+            .map_err(|e| not_mcap(&e.to_string()))?;
+        for record in reader {
+            if let Err(e) = record
+                .map_err(|e| e.to_string())
+                .and_then(|r| scan.apply(r))
+            {
+                stopped_by = Some(e);
+                break;
+            }
+        }
+    }
+    let truncated = stopped_by.is_some() || !scan.footer || !data.ends_with(magic);
+    let complete = scan
+        .metadata
+        .get(END_META_NAME)
+        .and_then(|m| m.get("status"))
+        .is_some_and(|s| s == STATUS_COMPLETE);
+    let contact_count = scan
+        .topics
+        .get(topic::CONTACTS)
+        .map_or(0, |t| t.message_count);
+    Ok(ReplaySummary {
+        path: path.to_path_buf(),
+        library: scan.library,
+        profile: scan.profile,
+        truncated,
+        stopped_by,
+        complete,
+        chunk_count: scan.chunks,
+        message_count: scan.messages,
+        topics: scan.topics.into_values().collect(),
+        metadata: scan.metadata,
+        attachments: scan.attachments,
+        verdict: scan.verdict,
+        contact_count,
+    })
+}
