@@ -1,0 +1,163 @@
+//! Physics verification in rapier: the robot is loaded from the same URDF as a multibody
+//! (reduced coordinates, no joint drift) with the base gripper fixed on its foothold, every
+//! pole is a fixed collider of its true shape, the plan is executed by joint-position
+//! tracking under gravity, and rapier's narrow phase and exact parry distances judge, step by
+//! step, what the planner's collision checker claimed.
+//!
+//! rapier 0.36 speaks glam `f32` types; conversion happens in [`convert`] and nowhere else.
+
+pub mod clearance;
+pub mod contacts;
+pub mod convert;
+pub mod model;
+pub mod scene;
+pub mod verify;
+
+pub use clearance::StepClearance;
+pub use contacts::{Contact, NearMiss, Other};
+pub use scene::{PoleGeom, PoleSection, SimModel, Simulation};
+pub use verify::{StepFrame, VerifyReport, verify_samples, verify_step};
+
+use crate::robot::Robot;
+use crate::world::{Gripper, Pole, PoleShape, World};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use serde::Serialize;
+
+/// Simulation parameters. Motor gains are acceleration-based (rapier's default motor model):
+/// the motor asks for q̈ = k (q* − q) + c (q̇* − q̇), scaled by the joint's effective inertia,
+/// and never more torque than the URDF effort limit.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SimConfig {
+    /// Physics step, seconds.
+    pub dt: f64,
+    /// Hold time of the final configuration, seconds.
+    pub settle_s: f64,
+    /// Motor stiffness k, 1/s².
+    pub stiffness: f64,
+    /// Motor damping c, 1/s.
+    pub damping: f64,
+    /// Factor on the URDF effort limits (1 = the URDF's).
+    pub effort_scale: f64,
+    /// Pairs whose AABBs are farther apart than this get the AABB gap (a lower bound) instead
+    /// of an exact distance, metres.
+    pub clearance_margin: f64,
+    /// Pass threshold on the final grasp-frame position error, metres.
+    pub final_position_tol: f64,
+    /// Pass threshold on the final grasp-frame orientation error, radians.
+    pub final_orientation_tol: f64,
+    /// rapier solver iterations per step.
+    pub solver_iterations: usize,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            dt: 1e-3,
+            settle_s: 0.5,
+            // Scaled by 1/(M⁻¹)ᵢᵢ, the inertia seen with the other joints free, which is
+            // small: k = 1e5 sags 10 mm under gravity, k = 1e7 (c = 2√k) holds 0.2 mm.
+            stiffness: 1.0e7,
+            damping: 6300.0,
+            effort_scale: 1.0,
+            clearance_margin: 0.05,
+            final_position_tol: 2e-3,
+            final_orientation_tol: 1f64.to_radians(),
+            solver_iterations: 4,
+        }
+    }
+}
+
+impl SimConfig {
+    fn validate(&self) -> Result<(), SimError> {
+        let positive = [self.dt, self.stiffness, self.effort_scale];
+        let non_negative = [self.settle_s, self.damping, self.clearance_margin];
+        if positive.iter().any(|v| !(v.is_finite() && *v > 0.0))
+            || non_negative.iter().any(|v| !(v.is_finite() && *v >= 0.0))
+            || self.solver_iterations == 0
+        {
+            return Err(SimError::Config(format!("{self:?}")));
+        }
+        Ok(())
+    }
+}
+
+/// Why a simulation could not be set up or driven.
+#[derive(thiserror::Error, Debug, Clone, PartialEq)]
+pub enum SimError {
+    #[error("robot model: {0}")]
+    Model(String),
+    #[error("invalid simulation settings: {0}")]
+    Config(String),
+    #[error("expected {expected} joint values, got {got}")]
+    Dimension { expected: usize, got: usize },
+    #[error("a joint value is not finite")]
+    NotFinite,
+    #[error("foothold index {0} out of range")]
+    Foothold(usize),
+    #[error("plan step has no samples or non-increasing sample times")]
+    Samples,
+}
+
+impl PoleGeom {
+    /// The solid of a world pole: section frame at the middle of the axis.
+    pub fn from_pole(pole: &Pole) -> PoleGeom {
+        let mid = pole.point(pole.length / 2.0);
+        let center = Isometry3::from_parts(
+            Translation3::from(mid.coords),
+            UnitQuaternion::from_rotation_matrix(&pole.section_rotation()),
+        );
+        let section = match pole.shape {
+            PoleShape::Cylinder => PoleSection::Cylinder {
+                radius: pole.size / 2.0,
+            },
+            PoleShape::Square => PoleSection::Square { side: pole.size },
+        };
+        PoleGeom {
+            id: pole.id.clone(),
+            section,
+            center,
+            half_length: pole.length / 2.0,
+        }
+    }
+}
+
+impl SimModel {
+    /// The robot re-rooted at the base gripper's grasp link, reporting original URDF frames.
+    pub fn new(robot: &Robot, base: Gripper) -> SimModel {
+        let (urdf, offsets) = robot.rerooted_urdf(base);
+        SimModel {
+            urdf,
+            base_grasp_link: base.grasp_link().to_string(),
+            swing_grasp_link: base.other().grasp_link().to_string(),
+            joint_names: robot.joints.iter().map(|j| j.name.clone()).collect(),
+            link_names: robot.links.iter().map(|l| l.name.clone()).collect(),
+            // new frame = URDF frame · offset, so URDF frame = new frame · offset⁻¹
+            frame_corrections: offsets.iter().map(|o| o.inverse()).collect(),
+        }
+    }
+}
+
+impl Simulation {
+    /// The scene of a step: `robot` with `base` on foothold `base_foothold` of `world`, which
+    /// also names the held pole.
+    pub fn new(
+        robot: &Robot,
+        world: &World,
+        base: Gripper,
+        base_foothold: usize,
+        cfg: &SimConfig,
+    ) -> Result<Simulation, SimError> {
+        let fh = world
+            .footholds
+            .get(base_foothold)
+            .ok_or(SimError::Foothold(base_foothold))?;
+        let poles: Vec<PoleGeom> = world.poles.iter().map(PoleGeom::from_pole).collect();
+        Simulation::from_model(
+            &SimModel::new(robot, base),
+            &poles,
+            fh.frame,
+            Some(fh.pole),
+            cfg,
+        )
+    }
+}

@@ -1,0 +1,150 @@
+//! What `sim` needs to know about a URDF besides what rapier3d-urdf builds from it: the
+//! zero-configuration frame of every link, its rigid group (links joined by fixed joints) and
+//! which groups a moving joint joins directly (the self-contact filter of DESIGN.md).
+
+use super::SimError;
+use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion};
+
+/// A URDF `<origin>` as an isometry: translation, then fixed-axis roll-pitch-yaw
+/// R = Rz(yaw) Ry(pitch) Rx(roll) (the URDF convention).
+pub fn origin_to_isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
+    let [x, y, z] = pose.xyz.0;
+    let [r, p, yaw] = pose.rpy.0;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_euler_angles(r, p, yaw)),
+    )
+}
+
+/// The URDF tree at q = 0.
+pub struct UrdfTree {
+    /// Link names in URDF order.
+    pub names: Vec<String>,
+    /// Each link's frame in the root link's frame at q = 0.
+    pub zero: Vec<Isometry3<f64>>,
+    /// Rigid group of each link (links joined only by fixed joints share one).
+    pub group: Vec<usize>,
+    /// `adjacent[a][b]`: groups a and b are the same or joined directly by a moving joint.
+    pub adjacent: Vec<Vec<bool>>,
+}
+
+impl UrdfTree {
+    pub fn new(urdf: &urdf_rs::Robot) -> Result<UrdfTree, SimError> {
+        let names: Vec<String> = urdf.links.iter().map(|l| l.name.clone()).collect();
+        let index = |name: &str| {
+            names
+                .iter()
+                .position(|n| n == name)
+                .ok_or_else(|| SimError::Model(format!("joint refers to unknown link `{name}`")))
+        };
+        let n = names.len();
+        // parent[child] = (parent link, joint index)
+        let mut parent: Vec<Option<(usize, usize)>> = vec![None; n];
+        for (j, joint) in urdf.joints.iter().enumerate() {
+            let (p, c) = (index(&joint.parent.link)?, index(&joint.child.link)?);
+            if parent[c].is_some() {
+                return Err(SimError::Model(format!(
+                    "link `{}` has two parents",
+                    names[c]
+                )));
+            }
+            parent[c] = Some((p, j));
+        }
+        let roots: Vec<usize> = (0..n).filter(|&i| parent[i].is_none()).collect();
+        if roots.len() != 1 {
+            return Err(SimError::Model(format!(
+                "URDF has {} roots, expected one",
+                roots.len()
+            )));
+        }
+        // Zero frames by walking up to the root (the tree is small).
+        let mut zero = Vec::with_capacity(n);
+        for i in 0..n {
+            let (mut frame, mut link, mut hops) = (Isometry3::identity(), i, 0);
+            while let Some((p, j)) = parent[link] {
+                frame = origin_to_isometry(&urdf.joints[j].origin) * frame;
+                link = p;
+                hops += 1;
+                if hops > n {
+                    return Err(SimError::Model("URDF joints form a loop".into()));
+                }
+            }
+            zero.push(frame);
+        }
+        // Union-find over fixed joints.
+        let mut group: Vec<usize> = (0..n).collect();
+        fn find(g: &mut [usize], i: usize) -> usize {
+            let mut r = i;
+            while g[r] != r {
+                r = g[r];
+            }
+            g[i] = r;
+            r
+        }
+        for joint in &urdf.joints {
+            if joint.joint_type == urdf_rs::JointType::Fixed {
+                let (a, b) = (index(&joint.parent.link)?, index(&joint.child.link)?);
+                let (ra, rb) = (find(&mut group, a), find(&mut group, b));
+                group[ra.max(rb)] = ra.min(rb);
+            }
+        }
+        let roots_of: Vec<usize> = (0..n).map(|i| find(&mut group, i)).collect();
+        let mut ids: Vec<usize> = roots_of.clone();
+        ids.sort_unstable();
+        ids.dedup();
+        let group: Vec<usize> = roots_of
+            .iter()
+            .map(|r| ids.binary_search(r).unwrap_or_default())
+            .collect();
+        let ng = ids.len();
+        let mut adjacent = vec![vec![false; ng]; ng];
+        for (g, row) in adjacent.iter_mut().enumerate() {
+            row[g] = true;
+        }
+        for joint in &urdf.joints {
+            let (a, b) = (
+                group[index(&joint.parent.link)?],
+                group[index(&joint.child.link)?],
+            );
+            adjacent[a][b] = true;
+            adjacent[b][a] = true;
+        }
+        Ok(UrdfTree {
+            names,
+            zero,
+            group,
+            adjacent,
+        })
+    }
+
+    pub fn link(&self, name: &str) -> Result<usize, SimError> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| SimError::Model(format!("URDF has no link `{name}`")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn climbot5d_zero_frames_groups_and_adjacency_match_the_design() {
+        let urdf = urdf_rs::read_file("urdf/climbot5d.urdf").unwrap();
+        let tree = UrdfTree::new(&urdf).unwrap();
+        let f = |n: &str| tree.zero[tree.link(n).unwrap()];
+        // At zero the robot stands straight: g2_grasp is g1_grasp shifted by l1+l2+l3+l4 = 1.1
+        // along z and turned by pi about x (DESIGN.md, "Zero configuration").
+        let rel = f("g1_grasp").inverse() * f("g2_grasp");
+        assert!((rel.translation.vector - nalgebra::Vector3::new(0.0, 0.0, 1.1)).norm() < 1e-9);
+        assert!((rel.rotation.angle() - std::f64::consts::PI).abs() < 1e-5);
+        let g = |n: &str| tree.group[tree.link(n).unwrap()];
+        assert_eq!(g("g1"), g("g1_grasp"));
+        assert_eq!(g("g2"), g("g2_grasp"));
+        assert_ne!(g("g1"), g("m1"));
+        assert!(tree.adjacent[g("g1_grasp")][g("m1")]);
+        assert!(!tree.adjacent[g("g1")][g("m2")]);
+        assert!(!tree.adjacent[g("g1")][g("g2")]);
+    }
+}

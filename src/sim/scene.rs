@@ -1,0 +1,610 @@
+//! The rapier scene: the robot as one multibody rooted at the base gripper (fixed in the
+//! world with its grasp frame on the base foothold), every pole a fixed collider of its true
+//! shape, joint-position motors bounded by the URDF effort, and the per-step contact reading.
+
+use super::clearance::{ClearanceModel, StepClearance};
+use super::contacts::{Contact, EventLog, NearMiss, Other, Owner, classify};
+use super::convert::{to_isometry, to_pose};
+use super::model::UrdfTree;
+use super::{SimConfig, SimError};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// The robot as `sim` loads it: a URDF whose root link is the base gripper's rigid group
+/// (e.g. `robot.rerooted_urdf(base)`), and the names it reports in.
+#[derive(Clone, Debug)]
+pub struct SimModel {
+    pub urdf: urdf_rs::Robot,
+    /// The base gripper's grasp frame (`g1_grasp` or `g2_grasp`), placed on the base foothold.
+    pub base_grasp_link: String,
+    /// The swinging gripper's grasp frame, whose tracking is measured.
+    pub swing_grasp_link: String,
+    /// Actuated joints in plan order (URDF order of the original file).
+    pub joint_names: Vec<String>,
+    /// Links reported by [`Simulation::link_poses_world`], in this order.
+    pub link_names: Vec<String>,
+    /// Per `link_names`: the link's reporting frame in the frame `urdf` gives it (identity
+    /// unless re-rooting moved the frame).
+    pub frame_corrections: Vec<Isometry3<f64>>,
+}
+
+/// A pole's cross-section.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PoleSection {
+    Cylinder { radius: f64 },
+    Square { side: f64 },
+}
+
+/// A pole as a solid: `center` is the section frame (x = pole axis, y and z the square's
+/// face normals) at the middle of the pole.
+#[derive(Clone, Debug)]
+pub struct PoleGeom {
+    pub id: String,
+    pub section: PoleSection,
+    pub center: Isometry3<f64>,
+    pub half_length: f64,
+}
+
+impl PoleGeom {
+    /// The rapier shape and its pose: a cylinder (axis local y, turned onto x of the section
+    /// frame by Rz(−π/2)) or a cuboid with half extents (L/2, s/2, s/2) in the section frame.
+    fn collider(&self) -> (SharedShape, Isometry3<f64>) {
+        match self.section {
+            PoleSection::Cylinder { radius } => {
+                let y_to_x = UnitQuaternion::from_axis_angle(
+                    &Vector3::z_axis(),
+                    -std::f64::consts::FRAC_PI_2,
+                );
+                (
+                    SharedShape::cylinder(self.half_length as f32, radius as f32),
+                    self.center * y_to_x,
+                )
+            }
+            PoleSection::Square { side } => {
+                let h = (side / 2.0) as f32;
+                (
+                    SharedShape::cuboid(self.half_length as f32, h, h),
+                    self.center,
+                )
+            }
+        }
+    }
+}
+
+struct JointSlot {
+    link_id: usize,
+    assembly_id: usize,
+    effort: f64,
+}
+
+/// A rigid body of the robot (one per non-empty URDF link).
+pub(crate) struct BodySlot {
+    pub name: String,
+    pub handle: RigidBodyHandle,
+    pub group: usize,
+}
+
+/// The physics scene of one step.
+pub struct Simulation {
+    pipeline: PhysicsWorld,
+    mb_handle: MultibodyJointHandle,
+    joints: Vec<JointSlot>,
+    pub(crate) bodies: Vec<BodySlot>,
+    /// Per reported link: (body index, body frame → link frame).
+    links: Vec<(usize, Isometry3<f64>)>,
+    link_names: Vec<String>,
+    swing_link: usize,
+    pub(crate) poles: Vec<String>,
+    owners: HashMap<ColliderHandle, Owner>,
+    /// `adjacent[a][b]` over body groups.
+    adjacent: Vec<Vec<bool>>,
+    base_body: usize,
+    held_pole: Option<usize>,
+    clearance: ClearanceModel,
+    cfg: SimConfig,
+    time: f64,
+    contacts: Vec<Contact>,
+    near_misses: Vec<NearMiss>,
+    started_events: usize,
+}
+
+impl Simulation {
+    /// Builds the scene with the base grasp frame at `base_frame` and every joint at 0.
+    /// `held_pole` (index into `poles`) is the pole the base gripper holds: the only pair
+    /// exempt from contact reporting.
+    pub fn from_model(
+        model: &SimModel,
+        poles: &[PoleGeom],
+        base_frame: Isometry3<f64>,
+        held_pole: Option<usize>,
+        cfg: &SimConfig,
+    ) -> Result<Simulation, SimError> {
+        cfg.validate()?;
+        let tree = UrdfTree::new(&model.urdf)?;
+        let base_link = tree.link(&model.base_grasp_link)?;
+        let root_world = base_frame * tree.zero[base_link].inverse();
+
+        let options = UrdfLoaderOptions {
+            make_roots_fixed: true,
+            collider_blueprint: ColliderBuilder::default()
+                .density(0.0)
+                .active_events(ActiveEvents::COLLISION_EVENTS | ActiveEvents::CONTACT_FORCE_EVENTS),
+            ..UrdfLoaderOptions::default()
+        };
+        let mut urdf_robot = UrdfRobot::from_robot(&model.urdf, options, Path::new("."));
+        // Every body at its true zero-configuration world pose (rapier3d-urdf drops the
+        // offset of a squeezed empty root, so the poses are set here, from the URDF).
+        let body_links: Vec<usize> = urdf_robot.links.iter().map(|l| l.urdf_link_index).collect();
+        for (link, &t) in urdf_robot.links.iter_mut().zip(&body_links) {
+            link.body
+                .set_position(to_pose(&(root_world * tree.zero[t])), false);
+        }
+        let joint_info: Vec<(String, bool)> = urdf_robot
+            .joints
+            .iter()
+            .map(|j| {
+                let src = &model.urdf.joints[j.source_urdf_joint_index()];
+                (
+                    src.name.clone(),
+                    src.joint_type != urdf_rs::JointType::Fixed,
+                )
+            })
+            .collect();
+
+        let mut pipeline = PhysicsWorld {
+            gravity: Vector::new(0.0, 0.0, -9.81),
+            ..PhysicsWorld::default()
+        };
+        let ip = &mut pipeline.integration_parameters;
+        ip.dt = cfg.dt as f32;
+        ip.num_solver_iterations = cfg.solver_iterations;
+        // Recycled pairs keep last update's contact distances; the CONTACT test needs fresh ones.
+        ip.contact_recycling = false;
+
+        let handles = urdf_robot.insert_using_multibody_joints(
+            &mut pipeline.bodies,
+            &mut pipeline.colliders,
+            &mut pipeline.multibody_joints,
+            UrdfMultibodyOptions::empty(),
+        );
+
+        let mut bodies = Vec::new();
+        let mut owners = HashMap::new();
+        let mut robot_colliders = Vec::new();
+        for (k, lh) in handles.links.iter().enumerate() {
+            let t = body_links[k];
+            let group = tree.group[t];
+            for ch in &lh.colliders {
+                owners.insert(ch.handle, Owner::Body(k));
+                let co = &mut pipeline.colliders[ch.handle];
+                if group == tree.group[base_link] {
+                    // The base gripper is fixed like the poles: fixed–fixed pairs must be seen.
+                    co.set_active_collision_types(
+                        ActiveCollisionTypes::default() | ActiveCollisionTypes::FIXED_FIXED,
+                    );
+                }
+                let local = co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
+                robot_colliders.push((k, co.shared_shape().clone(), local));
+            }
+            bodies.push(BodySlot {
+                name: tree.names[t].clone(),
+                handle: lh.body,
+                group,
+            });
+        }
+        let base_body = bodies
+            .iter()
+            .position(|b| b.group == tree.group[base_link])
+            .ok_or_else(|| SimError::Model("the base gripper has no rigid body".into()))?;
+        if !pipeline.bodies[bodies[base_body].handle].is_fixed() {
+            return Err(SimError::Model(format!(
+                "the URDF must be rooted at the base gripper (`{}`)",
+                model.base_grasp_link
+            )));
+        }
+
+        let mut joints = Vec::new();
+        let mut mb_handle = None;
+        for name in &model.joint_names {
+            let k = joint_info
+                .iter()
+                .position(|(n, moving)| n == name && *moving)
+                .ok_or_else(|| SimError::Model(format!("no moving joint `{name}` in the URDF")))?;
+            let handle = handles.joints[k]
+                .joint
+                .ok_or_else(|| SimError::Model(format!("joint `{name}` closes a loop")))?;
+            let (mb, link_id) = pipeline
+                .multibody_joints
+                .get(handle)
+                .ok_or_else(|| SimError::Model(format!("joint `{name}` is not in a multibody")))?;
+            let link = mb
+                .link(link_id)
+                .ok_or_else(|| SimError::Model(name.clone()))?;
+            if link.joint().ndofs() != 1 {
+                return Err(SimError::Model(format!(
+                    "joint `{name}` is not a 1-dof joint"
+                )));
+            }
+            let urdf_joint = model.urdf.joints.iter().find(|j| &j.name == name);
+            let effort = urdf_joint.map(|j| j.limit.effort).unwrap_or(0.0) * cfg.effort_scale;
+            if !(effort > 0.0) {
+                return Err(SimError::Model(format!(
+                    "joint `{name}` has no effort limit"
+                )));
+            }
+            joints.push(JointSlot {
+                link_id,
+                assembly_id: 0,
+                effort,
+            });
+            mb_handle = Some(handle);
+        }
+        let mb_handle =
+            mb_handle.ok_or_else(|| SimError::Model("the robot has no moving joint".into()))?;
+
+        let mut pole_colliders = Vec::new();
+        for (p, pole) in poles.iter().enumerate() {
+            let (shape, pose) = pole.collider();
+            let pose = to_pose(&pose);
+            let h = pipeline
+                .colliders
+                .insert(ColliderBuilder::new(shape.clone()).position(pose).build());
+            owners.insert(h, Owner::Pole(p));
+            pole_colliders.push((p, shape, pose));
+        }
+
+        // Reported link frames: the body of the link's rigid group, times a constant offset.
+        let mut links = Vec::new();
+        for (name, corr) in model.link_names.iter().zip(&model.frame_corrections) {
+            let t = tree.link(name)?;
+            let k = (0..bodies.len())
+                .find(|&k| body_links[k] == t)
+                .or_else(|| (0..bodies.len()).find(|&k| bodies[k].group == tree.group[t]))
+                .ok_or_else(|| SimError::Model(format!("link `{name}` has no rigid body")))?;
+            links.push((k, tree.zero[body_links[k]].inverse() * tree.zero[t] * corr));
+        }
+        if model.frame_corrections.len() != model.link_names.len() {
+            return Err(SimError::Model(
+                "one frame correction per link is needed".into(),
+            ));
+        }
+        let swing_link = model
+            .link_names
+            .iter()
+            .position(|n| n == &model.swing_grasp_link)
+            .ok_or_else(|| SimError::Model(format!("no link `{}`", model.swing_grasp_link)))?;
+
+        let mut adjacent = vec![vec![false; bodies.len()]; bodies.len()];
+        for (a, row) in adjacent.iter_mut().enumerate() {
+            for (b, cell) in row.iter_mut().enumerate() {
+                *cell = tree.adjacent[bodies[a].group][bodies[b].group];
+            }
+        }
+        if held_pole.is_some_and(|p| p >= poles.len()) {
+            return Err(SimError::Model("held pole index out of range".into()));
+        }
+        let clearance = ClearanceModel::new(
+            robot_colliders,
+            pole_colliders,
+            &adjacent,
+            &bodies
+                .iter()
+                .map(|b| b.group == bodies[base_body].group)
+                .collect::<Vec<_>>(),
+            held_pole,
+            cfg.clearance_margin,
+        );
+        let mut sim = Simulation {
+            pipeline,
+            mb_handle,
+            joints,
+            bodies,
+            links,
+            link_names: model.link_names.clone(),
+            swing_link,
+            poles: poles.iter().map(|p| p.id.clone()).collect(),
+            owners,
+            adjacent,
+            base_body,
+            held_pole,
+            clearance,
+            cfg: cfg.clone(),
+            time: 0.0,
+            contacts: Vec::new(),
+            near_misses: Vec::new(),
+            started_events: 0,
+        };
+        // A fresh multibody believes its root is free (6 dofs) until forward kinematics
+        // sees the fixed root body: settle it first, then read the joints' dof offsets.
+        let pipeline = &mut sim.pipeline;
+        if let Some((mb, _)) = pipeline.multibody_joints.get_mut(sim.mb_handle) {
+            mb.forward_kinematics(&pipeline.bodies, true);
+        }
+        let (mb, _) = sim
+            .pipeline
+            .multibody_joints
+            .get(sim.mb_handle)
+            .ok_or_else(|| SimError::Model("multibody vanished".into()))?;
+        let ids: Vec<usize> = sim
+            .joints
+            .iter()
+            .map(|j| {
+                mb.link(j.link_id)
+                    .map(|l| l.assembly_id())
+                    .unwrap_or(usize::MAX)
+            })
+            .collect();
+        if ids.iter().any(|&a| a >= mb.ndofs()) {
+            return Err(SimError::Model("joint dof outside the multibody".into()));
+        }
+        for (j, a) in sim.joints.iter_mut().zip(ids) {
+            j.assembly_id = a;
+        }
+        let zeros = vec![0.0; sim.joints.len()];
+        sim.set_configuration(&zeros)?;
+        Ok(sim)
+    }
+
+    fn multibody_mut(&mut self) -> (&mut Multibody, usize) {
+        self.pipeline
+            .multibody_joints
+            .get_mut(self.mb_handle)
+            .expect("the multibody handle is checked at construction")
+    }
+
+    fn multibody(&self) -> &Multibody {
+        self.pipeline
+            .multibody_joints
+            .get(self.mb_handle)
+            .expect("the multibody handle is checked at construction")
+            .0
+    }
+
+    fn check_len(&self, v: &[f64]) -> Result<(), SimError> {
+        if v.len() != self.joints.len() {
+            return Err(SimError::Dimension {
+                expected: self.joints.len(),
+                got: v.len(),
+            });
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(SimError::NotFinite);
+        }
+        Ok(())
+    }
+
+    /// Teleports the robot to `q` (URDF joint order) at rest: displacements q − q_now on the
+    /// multibody coordinates, then forward kinematics onto the rigid bodies.
+    pub fn set_configuration(&mut self, q: &[f64]) -> Result<(), SimError> {
+        self.check_len(q)?;
+        let now = self.joint_positions();
+        let ndofs = self.multibody().ndofs();
+        let mut disp = vec![0.0f32; ndofs];
+        for (j, slot) in self.joints.iter().enumerate() {
+            disp[slot.assembly_id] = (q[j] - now[j]) as f32;
+        }
+        let (mb, _) = self.multibody_mut();
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().fill(0.0);
+        let Simulation {
+            pipeline,
+            mb_handle,
+            ..
+        } = self;
+        let (mb, _) = pipeline
+            .multibody_joints
+            .get_mut(*mb_handle)
+            .expect("the multibody handle is checked at construction");
+        mb.forward_kinematics(&pipeline.bodies, true);
+        mb.update_rigid_bodies(&mut pipeline.bodies, true);
+        for slot in &self.bodies {
+            if let Some(rb) = pipeline.bodies.get_mut(slot.handle) {
+                if rb.is_dynamic() {
+                    rb.set_linvel(Vector::ZERO, true);
+                    rb.set_angvel(AngVector::ZERO, true);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// One physics step of `dt`: every joint motor driven to `q_target` with velocity
+    /// feed-forward `qd_ff`, acceleration-based stiffness and damping, torque bounded by the
+    /// URDF effort limit. Then reads this step's contacts from the narrow phase.
+    pub fn step(&mut self, q_target: &[f64], qd_ff: &[f64]) -> Result<(), SimError> {
+        self.check_len(q_target)?;
+        self.check_len(qd_ff)?;
+        let (k, c) = (self.cfg.stiffness as f32, self.cfg.damping as f32);
+        let Simulation {
+            pipeline,
+            mb_handle,
+            joints,
+            ..
+        } = self;
+        let (mb, _) = pipeline
+            .multibody_joints
+            .get_mut(*mb_handle)
+            .expect("the multibody handle is checked at construction");
+        for (j, slot) in joints.iter().enumerate() {
+            if let Some(link) = mb.link_mut(slot.link_id) {
+                link.joint
+                    .data
+                    .set_motor(JointAxis::AngX, q_target[j] as f32, qd_ff[j] as f32, k, c)
+                    .set_motor_max_force(JointAxis::AngX, slot.effort as f32);
+            }
+        }
+        let log = EventLog::default();
+        self.pipeline.step_with_events(&(), &log);
+        self.time += self.cfg.dt;
+        self.started_events += log.started();
+        let (contacts, near) = classify(
+            &self.pipeline.narrow_phase,
+            &self.pipeline.colliders,
+            &self.owners,
+            &log.forced_pairs(),
+            |a, b| self.adjacent[a][b],
+            |k| self.bodies[k].group == self.bodies[self.base_body].group,
+            self.held_pole,
+            |o| self.owner_name(o),
+            self.time,
+        );
+        self.contacts = contacts;
+        self.near_misses = near;
+        Ok(())
+    }
+
+    fn owner_name(&self, o: Owner) -> Other {
+        match o {
+            Owner::Body(k) => Other::Link(self.bodies[k].name.clone()),
+            Owner::Pole(p) => Other::Pole(self.poles[p].clone()),
+        }
+    }
+
+    /// Simulated time since construction, seconds.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Joint positions, radians, plan order.
+    pub fn joint_positions(&self) -> Vec<f64> {
+        let mb = self.multibody();
+        self.joints
+            .iter()
+            .map(|j| {
+                mb.link(j.link_id)
+                    .map_or(0.0, |l| l.joint().coords()[3] as f64)
+            })
+            .collect()
+    }
+
+    /// Joint velocities, rad/s, plan order.
+    pub fn joint_velocities(&self) -> Vec<f64> {
+        let v = self.multibody().generalized_velocity();
+        self.joints
+            .iter()
+            .map(|j| v[j.assembly_id] as f64)
+            .collect()
+    }
+
+    /// The motor torque the soft motor asks for, M_eff (k e + c ė) clamped to the effort limit,
+    /// with M_eff = 1 / (M⁻¹)_ii of the last step (rapier does not write back multibody motor
+    /// impulses, so this is an estimate).
+    pub fn motor_efforts(&self, q_target: &[f64], qd_ff: &[f64]) -> Vec<f64> {
+        let mb = self.multibody();
+        let (q, qd) = (self.joint_positions(), self.joint_velocities());
+        let n = mb.ndofs();
+        self.joints
+            .iter()
+            .enumerate()
+            .map(|(j, slot)| {
+                let mut e = nalgebra::DVector::<f32>::zeros(n);
+                e[slot.assembly_id] = 1.0;
+                let solved = mb.inv_augmented_mass().solve_mut(&mut e);
+                let inv_m = e[slot.assembly_id] as f64;
+                let m_eff = if solved && inv_m > 0.0 {
+                    1.0 / inv_m
+                } else {
+                    0.0
+                };
+                let a = self.cfg.stiffness * (q_target.get(j).copied().unwrap_or(q[j]) - q[j])
+                    + self.cfg.damping * (qd_ff.get(j).copied().unwrap_or(0.0) - qd[j]);
+                (m_eff * a).clamp(-slot.effort, slot.effort)
+            })
+            .collect()
+    }
+
+    /// World poses of the reported links (original URDF frames), in `link_names` order.
+    pub fn link_poses(&self) -> Vec<Isometry3<f64>> {
+        let body: Vec<Isometry3<f64>> = self
+            .bodies
+            .iter()
+            .map(|b| to_isometry(self.pipeline.bodies[b.handle].position()))
+            .collect();
+        self.links.iter().map(|(k, off)| body[*k] * off).collect()
+    }
+
+    /// Names of the reported links, in the order of [`Self::link_poses`].
+    pub fn link_names(&self) -> &[String] {
+        &self.link_names
+    }
+
+    /// (name, world pose) of every reported link.
+    pub fn link_poses_world(&self) -> Vec<(String, Isometry3<f64>)> {
+        self.link_names
+            .iter()
+            .cloned()
+            .zip(self.link_poses())
+            .collect()
+    }
+
+    /// World pose of the swinging gripper's grasp frame.
+    pub fn swing_grasp_pose(&self) -> Isometry3<f64> {
+        let (k, off) = &self.links[self.swing_link];
+        to_isometry(self.pipeline.bodies[self.bodies[*k].handle].position()) * off
+    }
+
+    /// The swinging grasp frame the URDF model puts at `q` with the base where it is now:
+    /// rapier's own forward kinematics of the multibody with displacement q − q_now.
+    pub fn swing_grasp_pose_at(&self, q: &[f64]) -> Result<Isometry3<f64>, SimError> {
+        self.check_len(q)?;
+        let mb = self.multibody();
+        let now = self.joint_positions();
+        let mut disp = vec![0.0f32; mb.ndofs()];
+        for (j, slot) in self.joints.iter().enumerate() {
+            disp[slot.assembly_id] = (q[j] - now[j]) as f32;
+        }
+        let (k, off) = &self.links[self.swing_link];
+        let link_id = self
+            .pipeline
+            .multibody_joints
+            .rigid_body_link(self.bodies[*k].handle)
+            .map(|l| l.id)
+            .ok_or_else(|| SimError::Model("the swing gripper is not in the multibody".into()))?;
+        let pose =
+            mb.forward_kinematics_single_link(&self.pipeline.bodies, link_id, Some(&disp), None);
+        Ok(to_isometry(&pose) * off)
+    }
+
+    /// Contacts (penetrating or force-carrying) found by the last step.
+    pub fn contacts_this_step(&self) -> &[Contact] {
+        &self.contacts
+    }
+
+    /// Speculative contacts at a positive gap found by the last step.
+    pub fn near_misses(&self) -> &[NearMiss] {
+        &self.near_misses
+    }
+
+    /// `CollisionEvent::Started` events so far (they fire at a positive gap: informative only).
+    pub fn collision_events_started(&self) -> usize {
+        self.started_events
+    }
+
+    /// Exact parry distances between the URDF collision shapes and the poles at the current
+    /// poses (non-adjacent link pairs and link–pole pairs; the held pair excluded).
+    pub fn clearance(&self) -> StepClearance {
+        let poses: Vec<Pose> = self
+            .bodies
+            .iter()
+            .map(|b| *self.pipeline.bodies[b.handle].position())
+            .collect();
+        self.clearance.compute(&poses)
+    }
+
+    /// Body names, in the order of [`StepClearance::per_body`].
+    pub fn body_names(&self) -> Vec<String> {
+        self.bodies.iter().map(|b| b.name.clone()).collect()
+    }
+
+    /// Pole ids, in the order of [`StepClearance::per_pole`].
+    pub fn pole_ids(&self) -> &[String] {
+        &self.poles
+    }
+
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+}

@@ -1,0 +1,376 @@
+//! Executing one plan step in the simulation and judging it: contacts, the per-step
+//! cross-check against the planner's verdict, tracking errors, exact clearances, speed.
+
+use super::clearance::StepClearance;
+use super::contacts::{Contact, NearMiss, Other};
+use super::scene::Simulation;
+use super::{SimConfig, SimError};
+use crate::plan::file::{PlanStep, Sample};
+use crate::robot::Robot;
+use crate::world::{Gripper, World};
+use nalgebra::{Isometry3, Point3};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// What a recorder gets after every physics step.
+pub struct StepFrame<'a> {
+    /// Simulated time at the end of the step, seconds (0 = the plan's first sample).
+    pub time: f64,
+    /// The plan's configuration at `time` (the motor target).
+    pub q_planned: &'a [f64],
+    pub q: &'a [f64],
+    pub qd: &'a [f64],
+    /// Estimated motor torques, N·m (see [`Simulation::motor_efforts`]).
+    pub effort: &'a [f64],
+    pub link_names: &'a [String],
+    /// World poses of `link_names` (original URDF frames).
+    pub link_poses: &'a [Isometry3<f64>],
+    pub contacts: &'a [Contact],
+    pub near_misses: &'a [NearMiss],
+    pub clearance: &'a StepClearance,
+    /// The planner's checker says the simulated configuration `q` collides.
+    pub planner_in_collision: bool,
+    /// The plan has ended and the final configuration is being held.
+    pub settling: bool,
+}
+
+/// One (link, other) pair that touched, over the whole run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ContactSummary {
+    pub link: String,
+    pub other: Other,
+    pub first_time: f64,
+    pub last_time: f64,
+    /// Number of steps with this contact.
+    pub steps: usize,
+    pub max_depth_m: f64,
+    /// Contact point at the deepest step, world frame.
+    pub point: Point3<f64>,
+    pub force_event: bool,
+}
+
+/// One (link, other) pair that came within rapier's prediction distance without touching.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NearMissSummary {
+    pub link: String,
+    pub other: Other,
+    pub min_gap_m: f64,
+    pub time: f64,
+}
+
+/// Per-step confusion matrix: the planner's verdict on the simulated configuration against
+/// the physics (a rapier contact or a parry clearance ≤ 0).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct CrossCheck {
+    pub both_free: usize,
+    pub both_collision: usize,
+    /// Planner free, physics in collision: the planner's model is not conservative here.
+    #[serde(rename = "unsafe")]
+    pub unsafe_steps: usize,
+    /// Planner collision, physics free: expected margin of the capsule model.
+    pub conservative: usize,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Tracking {
+    pub max_joint_error_rad: f64,
+    /// Swinging grasp frame, simulated against the URDF model at the planned q.
+    pub max_grasp_position_error_m: f64,
+    pub max_grasp_orientation_error_rad: f64,
+    /// Swinging grasp frame after settling, against the target foothold frame.
+    pub final_position_error_m: f64,
+    pub final_orientation_error_rad: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NamedClearance {
+    pub name: String,
+    pub min_m: f64,
+}
+
+/// Minimum parry clearances over the run (exact below the margin, else lower bounds).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ClearanceReport {
+    pub min_m: f64,
+    pub per_link: Vec<NamedClearance>,
+    pub per_pole: Vec<NamedClearance>,
+}
+
+/// The verdict on one plan step.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct VerifyReport {
+    pub step: String,
+    /// No contact, no clearance ≤ 0, no unsafe disagreement, final error within tolerance.
+    pub pass: bool,
+    pub contacts: Vec<ContactSummary>,
+    pub near_misses: Vec<NearMissSummary>,
+    pub near_miss_min_gap_m: Option<f64>,
+    /// rapier `CollisionEvent::Started` count (fires at a positive gap: not a contact).
+    pub collision_events_started: usize,
+    pub cross_check: CrossCheck,
+    pub tracking: Tracking,
+    pub clearance: ClearanceReport,
+    pub steps: usize,
+    pub sim_time_s: f64,
+    pub wall_time_s: f64,
+    pub realtime_factor: f64,
+}
+
+/// The plan's motor target at time `t`: linear interpolation between samples, and the
+/// segment's finite-difference velocity as feed-forward (zero after the last sample).
+pub fn plan_target(samples: &[Sample], t: f64) -> (Vec<f64>, Vec<f64>) {
+    let i = samples.partition_point(|s| s.t <= t);
+    if i == 0 || i == samples.len() {
+        let s = if i == 0 {
+            &samples[0]
+        } else {
+            &samples[samples.len() - 1]
+        };
+        return (s.q.clone(), vec![0.0; s.q.len()]);
+    }
+    let (a, b) = (&samples[i - 1], &samples[i]);
+    let h = b.t - a.t;
+    let u = (t - a.t) / h;
+    let q = a.q.iter().zip(&b.q).map(|(x, y)| x + u * (y - x)).collect();
+    let qd = a.q.iter().zip(&b.q).map(|(x, y)| (y - x) / h).collect();
+    (q, qd)
+}
+
+fn check_samples(samples: &[Sample], dof: usize) -> Result<(), SimError> {
+    if samples.is_empty() {
+        return Err(SimError::Samples);
+    }
+    for s in samples {
+        if s.q.len() != dof {
+            return Err(SimError::Dimension {
+                expected: dof,
+                got: s.q.len(),
+            });
+        }
+        if !s.t.is_finite() || s.q.iter().any(|v| !v.is_finite()) {
+            return Err(SimError::NotFinite);
+        }
+    }
+    if samples.windows(2).any(|w| w[1].t <= w[0].t) {
+        return Err(SimError::Samples);
+    }
+    Ok(())
+}
+
+/// Runs `samples` on `sim` from the first sample at rest, then holds the last for
+/// `settle_s`, and judges the run. `planner_in_collision` is the planner's checker, asked
+/// about every simulated configuration; `target` is the swinging gripper's foothold frame.
+pub fn verify_samples(
+    sim: &mut Simulation,
+    step_id: &str,
+    samples: &[Sample],
+    target: &Isometry3<f64>,
+    planner_in_collision: &dyn Fn(&[f64]) -> bool,
+    observer: &mut dyn FnMut(&StepFrame),
+) -> Result<VerifyReport, SimError> {
+    let dof = sim.joint_positions().len();
+    check_samples(samples, dof)?;
+    let cfg: SimConfig = sim.config().clone();
+    let wall = Instant::now();
+    sim.set_configuration(&samples[0].q)?;
+    let t0 = samples[0].t;
+    let duration = samples[samples.len() - 1].t - t0;
+    let n_motion = (duration / cfg.dt - 1e-9).ceil().max(0.0) as usize;
+    let n_total = n_motion + (cfg.settle_s / cfg.dt - 1e-9).ceil().max(0.0) as usize;
+
+    let mut tracking = Tracking::default();
+    let mut cross = CrossCheck::default();
+    let mut contacts: BTreeMap<(String, Other), ContactSummary> = BTreeMap::new();
+    let mut near: BTreeMap<(String, Other), NearMissSummary> = BTreeMap::new();
+    let body_names = sim.body_names();
+    let mut per_body = vec![f64::INFINITY; body_names.len()];
+    let mut per_pole = vec![f64::INFINITY; sim.pole_ids().len()];
+    let mut any_penetration = false;
+
+    for k in 0..n_total {
+        let time = (k + 1) as f64 * cfg.dt;
+        let (q_t, qd_t) = plan_target(samples, t0 + time);
+        sim.step(&q_t, &qd_t)?;
+        let q = sim.joint_positions();
+        let err = q
+            .iter()
+            .zip(&q_t)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        tracking.max_joint_error_rad = tracking.max_joint_error_rad.max(err);
+        let actual = sim.swing_grasp_pose();
+        let planned = sim.swing_grasp_pose_at(&q_t)?;
+        let (dp, da) = pose_error(&actual, &planned);
+        tracking.max_grasp_position_error_m = tracking.max_grasp_position_error_m.max(dp);
+        tracking.max_grasp_orientation_error_rad = tracking.max_grasp_orientation_error_rad.max(da);
+
+        let clearance = sim.clearance();
+        for (m, c) in per_body.iter_mut().zip(&clearance.per_body) {
+            *m = m.min(*c);
+        }
+        for (m, c) in per_pole.iter_mut().zip(&clearance.per_pole) {
+            *m = m.min(*c);
+        }
+        let step_contacts = sim.contacts_this_step();
+        let physics_collision = !step_contacts.is_empty() || clearance.min <= 0.0;
+        any_penetration |= clearance.min <= 0.0;
+        let planner = planner_in_collision(&q);
+        match (planner, physics_collision) {
+            (false, false) => cross.both_free += 1,
+            (true, true) => cross.both_collision += 1,
+            (false, true) => cross.unsafe_steps += 1,
+            (true, false) => cross.conservative += 1,
+        }
+        for c in step_contacts {
+            let e = contacts
+                .entry((c.link.clone(), c.other.clone()))
+                .or_insert(ContactSummary {
+                    link: c.link.clone(),
+                    other: c.other.clone(),
+                    first_time: c.time,
+                    last_time: c.time,
+                    steps: 0,
+                    max_depth_m: c.depth,
+                    point: c.point,
+                    force_event: false,
+                });
+            e.last_time = c.time;
+            e.steps += 1;
+            e.force_event |= c.force_event;
+            if c.depth >= e.max_depth_m {
+                e.max_depth_m = c.depth;
+                e.point = c.point;
+            }
+        }
+        for n in sim.near_misses() {
+            let e = near
+                .entry((n.link.clone(), n.other.clone()))
+                .or_insert(NearMissSummary {
+                    link: n.link.clone(),
+                    other: n.other.clone(),
+                    min_gap_m: n.gap,
+                    time: n.time,
+                });
+            if n.gap < e.min_gap_m {
+                e.min_gap_m = n.gap;
+                e.time = n.time;
+            }
+        }
+
+        let qd = sim.joint_velocities();
+        let effort = sim.motor_efforts(&q_t, &qd_t);
+        let poses = sim.link_poses();
+        observer(&StepFrame {
+            time,
+            q_planned: &q_t,
+            q: &q,
+            qd: &qd,
+            effort: &effort,
+            link_names: sim.link_names(),
+            link_poses: &poses,
+            contacts: step_contacts,
+            near_misses: sim.near_misses(),
+            clearance: &clearance,
+            planner_in_collision: planner,
+            settling: k >= n_motion,
+        });
+    }
+
+    let (dp, da) = pose_error(&sim.swing_grasp_pose(), target);
+    tracking.final_position_error_m = dp;
+    tracking.final_orientation_error_rad = da;
+    let wall_time_s = wall.elapsed().as_secs_f64();
+    let sim_time_s = n_total as f64 * cfg.dt;
+    let near_misses: Vec<NearMissSummary> = near.into_values().collect();
+    let near_miss_min_gap_m = near_misses.iter().map(|n| n.min_gap_m).reduce(f64::min);
+    let contacts: Vec<ContactSummary> = contacts.into_values().collect();
+    let pass = contacts.is_empty()
+        && !any_penetration
+        && cross.unsafe_steps == 0
+        && dp <= cfg.final_position_tol
+        && da <= cfg.final_orientation_tol;
+    let named = |names: &[String], v: &[f64]| {
+        names
+            .iter()
+            .zip(v)
+            .map(|(n, m)| NamedClearance {
+                name: n.clone(),
+                min_m: *m,
+            })
+            .collect::<Vec<_>>()
+    };
+    Ok(VerifyReport {
+        step: step_id.to_string(),
+        pass,
+        contacts,
+        near_misses,
+        near_miss_min_gap_m,
+        collision_events_started: sim.collision_events_started(),
+        cross_check: cross,
+        tracking,
+        clearance: ClearanceReport {
+            min_m: per_body.iter().copied().fold(f64::INFINITY, f64::min),
+            per_link: named(&body_names, &per_body),
+            per_pole: named(sim.pole_ids(), &per_pole),
+        },
+        steps: n_total,
+        sim_time_s,
+        wall_time_s,
+        realtime_factor: if wall_time_s > 0.0 {
+            sim_time_s / wall_time_s
+        } else {
+            f64::INFINITY
+        },
+    })
+}
+
+/// Position error, metres, and rotation angle between two frames, radians.
+pub fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
+    (
+        (a.translation.vector - b.translation.vector).norm(),
+        a.rotation.angle_to(&b.rotation),
+    )
+}
+
+/// Verifies one step of a plan file: `robot` with gripper `base` on foothold `base_foothold`
+/// of `world`, the swinging gripper expected on `target_foothold` at the end.
+#[allow(clippy::too_many_arguments)]
+pub fn verify_step(
+    robot: &Robot,
+    world: &World,
+    step: &PlanStep,
+    base: Gripper,
+    base_foothold: usize,
+    target_foothold: usize,
+    planner_in_collision: &dyn Fn(&[f64]) -> bool,
+    cfg: &SimConfig,
+    observer: &mut dyn FnMut(&StepFrame),
+) -> Result<VerifyReport, SimError> {
+    let names: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
+    if step
+        .joint_names
+        .iter()
+        .map(String::as_str)
+        .ne(names.iter().copied())
+    {
+        return Err(SimError::Model(format!(
+            "plan joints {:?} are not the robot's {:?}",
+            step.joint_names, names
+        )));
+    }
+    let target = world
+        .footholds
+        .get(target_foothold)
+        .ok_or(SimError::Foothold(target_foothold))?
+        .frame;
+    let mut sim = Simulation::new(robot, world, base, base_foothold, cfg)?;
+    verify_samples(
+        &mut sim,
+        &step.id,
+        &step.samples,
+        &target,
+        planner_in_collision,
+        observer,
+    )
+}
