@@ -385,6 +385,9 @@ fn replay_summary_agrees_with_the_mcap_index_and_names_attachments_and_metadata(
     let path = finished(dir.path(), "run.mcap", 7);
     let r = replay_summary(&path).unwrap();
     assert!(!r.truncated && r.complete && r.stopped_by.is_none());
+    // The header names the writer only (no date, host or wall-clock time).
+    assert!(r.library.starts_with("foxglove-sdk-rust/"), "{}", r.library);
+    assert_eq!(r.profile, "");
     // Independent reference: the summary section's statistics.
     let data = std::fs::read(&path).unwrap();
     let summary = mcap::Summary::read(&data).unwrap().unwrap();

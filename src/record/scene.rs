@@ -192,8 +192,8 @@ mod tests {
     use nalgebra::{Rotation3, Unit};
 
     fn to_na(p: &Pose) -> Isometry3<f64> {
-        let t = p.position.clone().unwrap();
-        let q = p.orientation.clone().unwrap();
+        let t = p.position.unwrap();
+        let q = p.orientation.unwrap();
         Isometry3::from_parts(
             Translation3::new(t.x, t.y, t.z),
             UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q.w, q.x, q.y, q.z)),
