@@ -30,7 +30,11 @@ pub struct IkSolutions {
 
 impl Default for IkSolutions {
     fn default() -> Self {
-        IkSolutions { dof: 0, n: 0, q: [[0.0; MAX_DOF]; MAX_SOLUTIONS] }
+        IkSolutions {
+            dof: 0,
+            n: 0,
+            q: [[0.0; MAX_DOF]; MAX_SOLUTIONS],
+        }
     }
 }
 
@@ -48,7 +52,9 @@ impl IkSolutions {
         &self.q[i][..self.dof]
     }
     fn push(&mut self, q: &[f64]) {
-        let dup = self.iter().any(|s| s.iter().zip(q).all(|(a, b)| (a - b).abs() < 1e-9));
+        let dup = self
+            .iter()
+            .any(|s| s.iter().zip(q).all(|(a, b)| (a - b).abs() < 1e-9));
         if !dup && self.n < MAX_SOLUTIONS {
             self.q[self.n][..q.len()].copy_from_slice(q);
             self.n += 1;
@@ -93,7 +99,12 @@ fn wrap(a: f64) -> f64 {
 
 impl IkModel {
     /// Reads the screws off the tree rooted at g1_grasp and checks the structure.
-    pub fn from_tree(tree: &RootedTree, n_links: usize, dof: usize, tip_link: usize) -> Result<IkModel, String> {
+    pub fn from_tree(
+        tree: &RootedTree,
+        n_links: usize,
+        dof: usize,
+        tip_link: usize,
+    ) -> Result<IkModel, String> {
         let zero = vec![0.0; dof];
         let mut poses = vec![Isometry3::identity(); n_links];
         tree.poses_into(&zero, &mut poses);
@@ -103,10 +114,18 @@ impl IkModel {
         let mut link = tip_link;
         while let Some((l, parent, edge, _)) = parent_edge(link) {
             match edge {
-                Edge::Forward { axis, joint, .. } => chain.push((*joint, poses[*l] * axis.into_inner(), poses[*l].translation.vector, 1.0)),
-                Edge::Reversed { axis, joint, .. } => {
-                    chain.push((*joint, poses[*parent] * axis.into_inner(), poses[*parent].translation.vector, -1.0))
-                }
+                Edge::Forward { axis, joint, .. } => chain.push((
+                    *joint,
+                    poses[*l] * axis.into_inner(),
+                    poses[*l].translation.vector,
+                    1.0,
+                )),
+                Edge::Reversed { axis, joint, .. } => chain.push((
+                    *joint,
+                    poses[*parent] * axis.into_inner(),
+                    poses[*parent].translation.vector,
+                    -1.0,
+                )),
                 _ => {}
             }
             link = *parent;
@@ -116,12 +135,19 @@ impl IkModel {
         }
         chain.reverse();
         if chain.len() != dof {
-            return Err(format!("{dof} actuated joints but {} between the grasp frames", chain.len()));
+            return Err(format!(
+                "{dof} actuated joints but {} between the grasp frames",
+                chain.len()
+            ));
         }
         let (kind, pattern): (RobotKind, &[u8]) = match dof {
             5 => (RobotKind::Climbot5D, b"ITTTI"),
             6 => (RobotKind::Climbot6D, b"ITTITI"),
-            _ => return Err(format!("{dof} actuated joints: only Climbot-5D (5) and Climbot-6D (6) are supported")),
+            _ => {
+                return Err(format!(
+                    "{dof} actuated joints: only Climbot-5D (5) and Climbot-6D (6) are supported"
+                ));
+            }
         };
         let mut screws = Vec::new();
         let mut t_heights = Vec::new();
@@ -130,7 +156,11 @@ impl IkModel {
             if p.x.abs() > 1e-9 || p.y.abs() > 1e-9 {
                 return Err("at zero configuration every joint must lie on the base z axis".into());
             }
-            let canonical = if *kind_c == b'I' { Vector3::z() } else { Vector3::x() };
+            let canonical = if *kind_c == b'I' {
+                Vector3::z()
+            } else {
+                Vector3::x()
+            };
             let c = axis.dot(&canonical);
             if (c.abs() - 1.0).abs() > 1e-9 {
                 return Err(format!(
@@ -142,17 +172,35 @@ impl IkModel {
             if *kind_c == b'T' {
                 t_heights.push(p.z);
             }
-            screws.push(Screw { joint: *joint, axis, point: Point3::from(*p), sign: c.signum() });
+            screws.push(Screw {
+                joint: *joint,
+                axis,
+                point: Point3::from(*p),
+                sign: c.signum(),
+            });
         }
         let tip0 = poses[tip_link];
         let h = [t_heights[0], t_heights[1], t_heights[2]];
         let l4 = (tip0.translation.vector - Vector3::new(0.0, 0.0, h[2])).norm();
-        let dims = Dims { l1: h[0], l2: h[1] - h[0], l3: h[2] - h[1], l4 };
+        let dims = Dims {
+            l1: h[0],
+            l2: h[1] - h[0],
+            l3: h[2] - h[1],
+            l4,
+        };
         if !(dims.l2 > 1e-6 && dims.l3 > 1e-6 && dims.l4 > 1e-6) {
             return Err("the T-joints must be in order with positive link lengths".into());
         }
-        let wrist_dir_tip = tip0.rotation.inverse() * (Vector3::new(0.0, 0.0, h[2]) - tip0.translation.vector) / l4;
-        Ok(IkModel { kind, dims, screws, tip0, wrist_dir_tip, h })
+        let wrist_dir_tip =
+            tip0.rotation.inverse() * (Vector3::new(0.0, 0.0, h[2]) - tip0.translation.vector) / l4;
+        Ok(IkModel {
+            kind,
+            dims,
+            screws,
+            tip0,
+            wrist_dir_tip,
+            h,
+        })
     }
 
     /// Swing grasp frame in the g1 grasp frame (product of exponentials).
@@ -183,7 +231,11 @@ impl IkModel {
             (-w.x).atan2(w.y)
         } else {
             let d = p - w;
-            if (d.x * d.x + d.y * d.y).sqrt() > 1e-12 { (-d.x).atan2(d.y) } else { 0.0 }
+            if (d.x * d.x + d.y * d.y).sqrt() > 1e-12 {
+                (-d.x).atan2(d.y)
+            } else {
+                0.0
+            }
         };
         let r0t = self.tip0.rotation.to_rotation_matrix().inverse();
         for branch in 0..2 {
@@ -199,7 +251,10 @@ impl IkModel {
             for elbow in [1.0, -1.0] {
                 let theta3 = elbow * c3.acos();
                 let theta2 = u.atan2(v) - (l3 * theta3.sin()).atan2(l2 + l3 * theta3.cos());
-                let m = Rotation3::from_axis_angle(&Vector3::x_axis(), -(theta2 + theta3)) * rz1_inv * r * r0t;
+                let m = Rotation3::from_axis_angle(&Vector3::x_axis(), -(theta2 + theta3))
+                    * rz1_inv
+                    * r
+                    * r0t;
                 let mut th = [theta1, theta2, theta3, 0.0, 0.0, 0.0];
                 match self.kind {
                     RobotKind::Climbot5D => {
@@ -218,7 +273,11 @@ impl IkModel {
                             // Wrist singular (i2 ∥ i3): only a + c is defined; take a = 0.
                             th[3] = 0.0;
                             th[4] = if cb > 0.0 { 0.0 } else { std::f64::consts::PI };
-                            th[5] = if cb > 0.0 { m[(1, 0)].atan2(m[(0, 0)]) } else { (-m[(1, 0)]).atan2(m[(0, 0)]) };
+                            th[5] = if cb > 0.0 {
+                                m[(1, 0)].atan2(m[(0, 0)])
+                            } else {
+                                (-m[(1, 0)]).atan2(m[(0, 0)])
+                            };
                             self.accept(&th, target, joints, out);
                         } else {
                             for ws in [1.0, -1.0] {
@@ -236,7 +295,13 @@ impl IkModel {
     }
 
     /// Converts physical angles to joint coordinates, applies limits, verifies by FK.
-    fn accept(&self, theta: &[f64], target: &Isometry3<f64>, joints: &[JointInfo], out: &mut IkSolutions) {
+    fn accept(
+        &self,
+        theta: &[f64],
+        target: &Isometry3<f64>,
+        joints: &[JointInfo],
+        out: &mut IkSolutions,
+    ) {
         let mut q = [0.0; MAX_DOF];
         for (s, th) in self.screws.iter().zip(theta) {
             let v = wrap(s.sign * th);
@@ -249,7 +314,10 @@ impl IkModel {
         let q = &q[..self.screws.len()];
         let got = self.tip_pose(q);
         let dp = (got.translation.vector - target.translation.vector).norm();
-        let (rg, rt) = (got.rotation.to_rotation_matrix(), target.rotation.to_rotation_matrix());
+        let (rg, rt) = (
+            got.rotation.to_rotation_matrix(),
+            target.rotation.to_rotation_matrix(),
+        );
         let dr = (rg.matrix() - rt.matrix()).abs().max();
         if dp <= ACCEPT_TOL && dr <= ACCEPT_TOL {
             out.push(q);

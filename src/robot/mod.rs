@@ -114,23 +114,32 @@ fn gi(g: Gripper) -> usize {
 impl Robot {
     /// A built-in model by name (`climbot5d`, `climbot6d`).
     pub fn builtin(name: &str) -> Result<Robot, RobotError> {
-        let (_, text) =
-            BUILTIN.iter().find(|(n, _)| *n == name).ok_or_else(|| RobotError::UnknownBuiltin(name.into()))?;
+        let (_, text) = BUILTIN
+            .iter()
+            .find(|(n, _)| *n == name)
+            .ok_or_else(|| RobotError::UnknownBuiltin(name.into()))?;
         Robot::from_urdf_str(text, &format!("urdf/{name}.urdf"))
     }
 
     /// A model from a URDF file.
     pub fn from_urdf_file(path: &Path) -> Result<Robot, RobotError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| RobotError::Read { path: path.display().to_string(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| RobotError::Read {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
         Robot::from_urdf_str(&text, &path.display().to_string())
     }
 
     /// A model from URDF text; `path` only names it in errors.
     pub fn from_urdf_str(text: &str, path: &str) -> Result<Robot, RobotError> {
-        let model_err = |message: String| RobotError::Model { path: path.into(), message };
-        let urdf = urdf_rs::read_from_string(text)
-            .map_err(|e| RobotError::Read { path: path.into(), message: e.to_string() })?;
+        let model_err = |message: String| RobotError::Model {
+            path: path.into(),
+            message,
+        };
+        let urdf = urdf_rs::read_from_string(text).map_err(|e| RobotError::Read {
+            path: path.into(),
+            message: e.to_string(),
+        })?;
         let link_index = |name: &str| urdf.links.iter().position(|l| l.name == name);
         let mut links = Vec::with_capacity(urdf.links.len());
         for l in &urdf.links {
@@ -139,7 +148,10 @@ impl Robot {
             for c in &l.collision {
                 let origin = urdf_pose_to_isometry(&c.origin);
                 if !origin.translation.vector.iter().all(|v| v.is_finite()) {
-                    return Err(model_err(format!("link \"{}\": collision origin is not finite", l.name)));
+                    return Err(model_err(format!(
+                        "link \"{}\": collision origin is not finite",
+                        l.name
+                    )));
                 }
                 let shape = capsule::shape_from_urdf(&c.geometry).ok_or_else(|| {
                     model_err(format!(
@@ -150,15 +162,28 @@ impl Robot {
                 capsules.extend(capsule::bounding_capsules(&shape, &origin));
                 shapes.push((shape, origin));
             }
-            links.push(LinkInfo { name: l.name.clone(), shapes, capsules, group: 0 });
+            links.push(LinkInfo {
+                name: l.name.clone(),
+                shapes,
+                capsules,
+                group: 0,
+            });
         }
         let mut joints = Vec::new();
         let mut tree_joints = Vec::new();
         for j in &urdf.joints {
-            let parent = link_index(&j.parent.link)
-                .ok_or_else(|| model_err(format!("joint \"{}\": unknown parent link \"{}\"", j.name, j.parent.link)))?;
-            let child = link_index(&j.child.link)
-                .ok_or_else(|| model_err(format!("joint \"{}\": unknown child link \"{}\"", j.name, j.child.link)))?;
+            let parent = link_index(&j.parent.link).ok_or_else(|| {
+                model_err(format!(
+                    "joint \"{}\": unknown parent link \"{}\"",
+                    j.name, j.parent.link
+                ))
+            })?;
+            let child = link_index(&j.child.link).ok_or_else(|| {
+                model_err(format!(
+                    "joint \"{}\": unknown child link \"{}\"",
+                    j.name, j.child.link
+                ))
+            })?;
             let origin = urdf_pose_to_isometry(&j.origin);
             let actuated = match j.joint_type {
                 urdf_rs::JointType::Fixed => None,
@@ -166,9 +191,13 @@ impl Robot {
                     let a = Vector3::from(j.axis.xyz.0);
                     let axis = Unit::try_new(a, 1e-9)
                         .filter(|_| a.iter().all(|v| v.is_finite()))
-                        .ok_or_else(|| model_err(format!("joint \"{}\": axis is zero or not finite", j.name)))?;
+                        .ok_or_else(|| {
+                            model_err(format!("joint \"{}\": axis is zero or not finite", j.name))
+                        })?;
                     let lim = &j.limit;
-                    let ok = [lim.lower, lim.upper, lim.velocity, lim.effort].iter().all(|v| v.is_finite())
+                    let ok = [lim.lower, lim.upper, lim.velocity, lim.effort]
+                        .iter()
+                        .all(|v| v.is_finite())
                         && lim.lower < lim.upper
                         && lim.velocity > 0.0
                         && lim.effort > 0.0;
@@ -196,7 +225,12 @@ impl Robot {
                     )));
                 }
             };
-            tree_joints.push(TreeJoint { parent, child, origin, actuated });
+            tree_joints.push(TreeJoint {
+                parent,
+                child,
+                origin,
+                actuated,
+            });
         }
         if tree_joints.len() + 1 != links.len() {
             return Err(model_err(format!(
@@ -207,9 +241,14 @@ impl Robot {
         }
         let g1 = link_index("g1_grasp").ok_or_else(|| model_err("no link \"g1_grasp\"".into()))?;
         let g2 = link_index("g2_grasp").ok_or_else(|| model_err("no link \"g2_grasp\"".into()))?;
-        let trees = [RootedTree::new(links.len(), &tree_joints, g1), RootedTree::new(links.len(), &tree_joints, g2)];
+        let trees = [
+            RootedTree::new(links.len(), &tree_joints, g1),
+            RootedTree::new(links.len(), &tree_joints, g2),
+        ];
         if trees[0].order.len() + 1 != links.len() {
-            return Err(model_err("the links are not connected into one tree".into()));
+            return Err(model_err(
+                "the links are not connected into one tree".into(),
+            ));
         }
         // Rigid groups: union over fixed joints.
         let mut group: Vec<usize> = (0..links.len()).collect();
@@ -233,7 +272,8 @@ impl Robot {
             let (a, b) = (links[tj.parent].group, links[tj.child].group);
             adjacent_groups.push((a.min(b), a.max(b)));
         }
-        let ik = ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2).map_err(model_err)?;
+        let ik =
+            ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2).map_err(model_err)?;
         let kind = ik.kind;
         let dims = ik.dims;
         Ok(Robot {
@@ -313,7 +353,9 @@ impl Robot {
 
     /// Whether `q` is within the URDF position limits.
     pub fn within_limits(&self, q: &[f64]) -> bool {
-        q.iter().zip(&self.joints).all(|(v, j)| *v >= j.lower && *v <= j.upper)
+        q.iter()
+            .zip(&self.joints)
+            .all(|(v, j)| *v >= j.lower && *v <= j.upper)
     }
 
     /// The URDF re-rooted at the base gripper's grasp link, for simulators that need the
@@ -321,7 +363,48 @@ impl Robot {
     /// link's new frame: new frame = URDF frame · offset.
     pub fn rerooted_urdf(&self, base: Gripper) -> (urdf_rs::Robot, Vec<Isometry3<f64>>) {
         let tree = &self.trees[gi(base)];
-        (tree::reroot_urdf(&self.urdf, tree), tree.urdf_frame_offsets(self.links.len()))
+        (
+            tree::reroot_urdf(&self.urdf, tree),
+            tree.urdf_frame_offsets(self.links.len()),
+        )
+    }
+
+    /// For each joint j, a bound R_j on how far any collision-capsule point beyond j (seen
+    /// from `base`) can be from j's axis, so a joint move Δq sweeps no point further than
+    /// Σ |Δq_j|·R_j. Measured along the straight zero configuration: chain distance along
+    /// the axis plus the lateral offset bounds the distance in every configuration.
+    pub fn joint_sweep_radii(&self, base: Gripper) -> [f64; MAX_DOF] {
+        let tree = &self.trees[gi(base)];
+        let zero = vec![0.0; self.dof()];
+        let poses = self.link_poses(base, &zero);
+        let mut radii = [0.0; MAX_DOF];
+        for (link, parent, edge, _) in &tree.order {
+            let (joint, pivot) = match edge {
+                tree::Edge::Forward { joint, .. } => (*joint, poses[*link].translation.vector),
+                tree::Edge::Reversed { joint, .. } => (*joint, poses[*parent].translation.vector),
+                _ => continue,
+            };
+            // Every link in the subtree below `link`.
+            let mut beyond = vec![false; self.links.len()];
+            beyond[*link] = true;
+            for (l, p, ..) in &tree.order {
+                if beyond[*p] {
+                    beyond[*l] = true;
+                }
+            }
+            let mut r: f64 = 0.0;
+            for (i, l) in self.links.iter().enumerate().filter(|(i, _)| beyond[*i]) {
+                for c in &l.capsules {
+                    let w = c.transformed(&poses[i]);
+                    for e in [w.a, w.b] {
+                        let d = e.coords - pivot;
+                        r = r.max(d.z.abs() + (d.x * d.x + d.y * d.y).sqrt() + w.radius);
+                    }
+                }
+            }
+            radii[joint] = r;
+        }
+        radii
     }
 
     /// The centre of the simplified reach sphere in the base frame (eq. 8–9: (0, 0, l1)).
@@ -331,7 +414,10 @@ impl Robot {
 }
 
 /// The nearest of several configurations to `reference` (largest joint difference).
-pub fn nearest<'a>(solutions: impl IntoIterator<Item = &'a [f64]>, reference: &[f64]) -> Option<&'a [f64]> {
+pub fn nearest<'a>(
+    solutions: impl IntoIterator<Item = &'a [f64]>,
+    reference: &[f64],
+) -> Option<&'a [f64]> {
     solutions.into_iter().min_by(|a, b| {
         let da = joint_distance_inf(a, reference);
         let db = joint_distance_inf(b, reference);
@@ -341,5 +427,8 @@ pub fn nearest<'a>(solutions: impl IntoIterator<Item = &'a [f64]>, reference: &[
 
 /// max |a_i − b_i|
 pub fn joint_distance_inf(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }

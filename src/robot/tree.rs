@@ -11,9 +11,17 @@ pub enum Edge {
     /// A fixed joint traversed child → parent: `origin⁻¹`.
     FixedReversed(Isometry3<f64>),
     /// A revolute joint traversed parent → child: `origin · R(axis, q)`.
-    Forward { origin: Isometry3<f64>, axis: Unit<Vector3<f64>>, joint: usize },
+    Forward {
+        origin: Isometry3<f64>,
+        axis: Unit<Vector3<f64>>,
+        joint: usize,
+    },
     /// A revolute joint traversed child → parent: `R(axis, −q) · origin⁻¹`.
-    Reversed { origin_inv: Isometry3<f64>, axis: Unit<Vector3<f64>>, joint: usize },
+    Reversed {
+        origin_inv: Isometry3<f64>,
+        axis: Unit<Vector3<f64>>,
+        joint: usize,
+    },
 }
 
 /// The URDF link tree seen from one root link.
@@ -47,13 +55,21 @@ impl RootedTree {
                 let (next, edge) = if j.parent == link && !seen[j.child] {
                     let edge = match j.actuated {
                         None => Edge::Fixed(j.origin),
-                        Some((joint, axis)) => Edge::Forward { origin: j.origin, axis, joint },
+                        Some((joint, axis)) => Edge::Forward {
+                            origin: j.origin,
+                            axis,
+                            joint,
+                        },
                     };
                     (j.child, edge)
                 } else if j.child == link && !seen[j.parent] {
                     let edge = match j.actuated {
                         None => Edge::FixedReversed(j.origin),
-                        Some((joint, axis)) => Edge::Reversed { origin_inv: j.origin.inverse(), axis, joint },
+                        Some((joint, axis)) => Edge::Reversed {
+                            origin_inv: j.origin.inverse(),
+                            axis,
+                            joint,
+                        },
                     };
                     (j.parent, edge)
                 } else {
@@ -75,12 +91,16 @@ impl RootedTree {
             let local = match edge {
                 Edge::Fixed(o) => *o,
                 Edge::FixedReversed(o) => o.inverse(),
-                Edge::Forward { origin, axis, joint } => {
-                    origin * UnitQuaternion::from_axis_angle(axis, q[*joint])
-                }
-                Edge::Reversed { origin_inv, axis, joint } => {
-                    UnitQuaternion::from_axis_angle(axis, -q[*joint]) * origin_inv
-                }
+                Edge::Forward {
+                    origin,
+                    axis,
+                    joint,
+                } => origin * UnitQuaternion::from_axis_angle(axis, q[*joint]),
+                Edge::Reversed {
+                    origin_inv,
+                    axis,
+                    joint,
+                } => UnitQuaternion::from_axis_angle(axis, -q[*joint]) * origin_inv,
             };
             out[*link] = out[*parent] * local;
         }
@@ -118,7 +138,10 @@ pub fn urdf_pose_to_isometry(p: &urdf_rs::Pose) -> Isometry3<f64> {
 pub fn isometry_to_urdf_pose(iso: &Isometry3<f64>) -> urdf_rs::Pose {
     let t = iso.translation.vector;
     let (r, p, y) = iso.rotation.euler_angles();
-    urdf_rs::Pose { xyz: urdf_rs::Vec3([t.x, t.y, t.z]), rpy: urdf_rs::Vec3([r, p, y]) }
+    urdf_rs::Pose {
+        xyz: urdf_rs::Vec3([t.x, t.y, t.z]),
+        rpy: urdf_rs::Vec3([r, p, y]),
+    }
 }
 
 /// The URDF re-rooted at `tree.root`: every joint on the path to the old root is reversed
@@ -131,7 +154,9 @@ pub fn reroot_urdf(urdf: &urdf_rs::Robot, tree: &RootedTree) -> urdf_rs::Robot {
     let mut out = urdf.clone();
     for (i, link) in out.links.iter_mut().enumerate() {
         let inv = offsets[i].inverse();
-        let fix = |pose: &mut urdf_rs::Pose| *pose = isometry_to_urdf_pose(&(inv * urdf_pose_to_isometry(pose)));
+        let fix = |pose: &mut urdf_rs::Pose| {
+            *pose = isometry_to_urdf_pose(&(inv * urdf_pose_to_isometry(pose)))
+        };
         fix(&mut link.inertial.origin);
         for v in &mut link.visual {
             fix(&mut v.origin);

@@ -1,0 +1,98 @@
+//! `trussclimb check`: the world loads, and every step's footholds are reachable and free.
+
+use std::process::ExitCode;
+
+use anyhow::Result;
+use serde_json::json;
+
+use super::{load, print_json};
+use trussclimb::collision::{Checker, DEFAULT_MARGIN};
+
+pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
+    let (world, robot) = load(world)?;
+    for c in &world.climbs {
+        world.check_sequence(c).map_err(anyhow::Error::new)?;
+    }
+    let mut steps = Vec::new();
+    let mut all_ok = true;
+    for s in &world.steps {
+        let mut checker = Checker::new(&robot, &world, s.base_gripper, s.base, DEFAULT_MARGIN);
+        let inv = world.footholds[s.base].frame.inverse();
+        let mut ends = Vec::new();
+        let mut step_ok = true;
+        for (end, fh) in [("from", s.from), ("to", s.to)] {
+            let target = inv * world.footholds[fh].frame;
+            let sols = robot.ik_all(s.base_gripper, &target);
+            let free = sols
+                .iter()
+                .filter(|q| !checker.in_collision(&robot, q))
+                .count();
+            let best = sols
+                .iter()
+                .map(|q| checker.clearance(&robot, q).0)
+                .fold(f64::NEG_INFINITY, f64::max);
+            if free == 0 {
+                step_ok = false;
+            }
+            ends.push(json!({"end": end, "foothold": world.footholds[fh].id, "ik_solutions": sols.len(),
+                "collision_free": free, "best_clearance_m": if sols.is_empty() { None } else { Some(best) }}));
+        }
+        all_ok &= step_ok;
+        steps.push(json!({"id": s.id, "base": world.footholds[s.base].id, "base_gripper": s.base_gripper.name(),
+            "feasible": step_ok, "ends": ends}));
+    }
+    if json_out {
+        print_json(
+            &json!({"world": world.path, "name": world.name, "robot": robot.name, "poles": world.poles.len(),
+            "footholds": world.footholds.len(), "climbs": world.climbs.len(), "ok": all_ok, "steps": steps}),
+        );
+    } else {
+        println!(
+            "{} ({}): robot {}, {} poles, {} footholds, {} steps, {} climbs",
+            world.path,
+            world.name,
+            robot.name,
+            world.poles.len(),
+            world.footholds.len(),
+            world.steps.len(),
+            world.climbs.len()
+        );
+        for s in &steps {
+            let ends: Vec<String> = s["ends"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|e| {
+                    format!(
+                        "{} {}: {} IK, {} free, clearance {}",
+                        e["end"].as_str().unwrap_or(""),
+                        e["foothold"].as_str().unwrap_or(""),
+                        e["ik_solutions"],
+                        e["collision_free"],
+                        e["best_clearance_m"]
+                            .as_f64()
+                            .map(|c| format!("{:.1} mm", c * 1e3))
+                            .unwrap_or("-".into())
+                    )
+                })
+                .collect();
+            println!(
+                "  step {} (base {} by {}): {} — {}",
+                s["id"].as_str().unwrap_or(""),
+                s["base"].as_str().unwrap_or(""),
+                s["base_gripper"].as_str().unwrap_or(""),
+                if s["feasible"].as_bool() == Some(true) {
+                    "ok"
+                } else {
+                    "INFEASIBLE"
+                },
+                ends.join("; ")
+            );
+        }
+    }
+    Ok(if all_ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}

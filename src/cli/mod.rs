@@ -1,0 +1,235 @@
+//! Commands, their options and the shared loading/output helpers.
+//!
+//! Exit codes (DESIGN.md): 0 pass, 1 the check failed (contact, unsafe disagreement, no
+//! plan found, an infeasible step end), 2 bad input or usage.
+
+mod check;
+mod plan;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use trussclimb::plan::{PlanOptions, SpaceKind};
+use trussclimb::robot::Robot;
+use trussclimb::world::{RobotSource, World};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "trussclimb",
+    version,
+    about = "Plan collision-free climbing steps for Climbot-5D/6D in spatial trusses, and verify them in physics.",
+    long_about = "trussclimb plans the motion of a biped climbing robot (Climbot-5D or Climbot-6D) from one \
+foothold to the next inside a spatial truss with the Bi-RRT method of Zhu, Guan et al., then executes the plan \
+in a rapier physics world built from the same URDF and checks, at every physics step, that no link touches a \
+pole and that the planner's collision model agrees with the physics engine.\n\n\
+WORLD is a world TOML file or the name of a built-in world (paper-5d, paper-6d, climb-5d, climb-6d); it \
+defaults to paper-5d.\n\n\
+Exit codes: 0 pass, 1 the check failed (contact, unsafe disagreement, no plan found, infeasible foothold), \
+2 bad input or usage.",
+    after_help = "Examples:\n  trussclimb check worlds/paper-6d.toml\n  trussclimb plan --step S1 --seed 7 --out plan.json\n  \
+trussclimb verify                      # plan, simulate, record and judge the default world\n  \
+trussclimb verify --plan plan.json --json"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Load a world and its robot; report reachability and collision of every step's footholds.
+    Check {
+        /// World TOML file or built-in world name.
+        world: Option<String>,
+        /// Print one JSON document on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Plan steps (Bi-RRT + smoothing + timing) and write the plan JSON (trussclimb.plan/1).
+    Plan {
+        world: Option<String>,
+        #[command(flatten)]
+        select: Select,
+        #[command(flatten)]
+        planner: PlannerArgs,
+        /// Write the plan here (atomically); default: print only the summary.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Plan (or load --plan), execute in rapier physics, cross-check contacts, record MCAP, judge.
+    Verify {
+        world: Option<String>,
+        /// Verify this plan file instead of planning.
+        #[arg(long, value_name = "FILE")]
+        plan: Option<PathBuf>,
+        #[command(flatten)]
+        select: Select,
+        #[command(flatten)]
+        planner: PlannerArgs,
+        /// Record the run to this MCAP file.
+        #[arg(long, value_name = "FILE.mcap")]
+        record: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Reproduce the paper's Table 1 and compare with the `rrt` crate, in one run.
+    Bench {
+        world: Option<String>,
+        /// Runs per robot and planner (the paper: 50).
+        #[arg(long, default_value_t = 50)]
+        runs: usize,
+        #[arg(long, value_enum, default_value_t = BenchSpace::All)]
+        space: BenchSpace,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Summarise an MCAP recording (topics, counts, verdict); tolerates truncated files.
+    Replay {
+        file: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct Select {
+    /// Only this step of the world (default: every step).
+    #[arg(long, value_name = "ID", conflicts_with = "climb")]
+    pub step: Option<String>,
+    /// Plan this climb (a sequence of steps with alternating grippers).
+    #[arg(long, value_name = "ID")]
+    pub climb: Option<String>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct PlannerArgs {
+    /// Planning space: task (the paper's state) or joint (OMPL/MoveIt style).
+    #[arg(long, value_enum, default_value_t = SpaceArg::Task)]
+    pub space: SpaceArg,
+    /// Seed of the one RNG every random choice flows from (same seed, same plan).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Max nodes of the two trees together.
+    #[arg(long, default_value_t = 500)]
+    pub max_nodes: usize,
+    /// Planning time limit per step (seconds).
+    #[arg(long, default_value_t = 5.0)]
+    pub time_limit: f64,
+    /// Safety margin added to the sum of radii (metres).
+    #[arg(long, default_value_t = 0.005)]
+    pub margin: f64,
+    /// Retreat/approach distance along the gripper axis (metres, eq. 5).
+    #[arg(long, default_value_t = 0.08)]
+    pub retreat: f64,
+    /// Joint acceleration limit (deg/s²).
+    #[arg(long, default_value_t = 120.0)]
+    pub accel_limit: f64,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum SpaceArg {
+    Task,
+    Joint,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq)]
+pub enum BenchSpace {
+    Task,
+    Joint,
+    All,
+}
+
+impl PlannerArgs {
+    pub fn options(&self) -> Result<PlanOptions> {
+        let mut o = PlanOptions::default();
+        o.space = match self.space {
+            SpaceArg::Task => SpaceKind::Task,
+            SpaceArg::Joint => SpaceKind::Joint,
+        };
+        if self.max_nodes < 2 {
+            bail!("--max-nodes must be at least 2");
+        }
+        if !(self.time_limit.is_finite() && self.time_limit > 0.0) {
+            bail!("--time-limit must be a positive number of seconds");
+        }
+        if !(self.margin.is_finite() && self.margin >= 0.0) {
+            bail!("--margin must be a non-negative number of metres");
+        }
+        if !(self.retreat.is_finite() && self.retreat >= 0.0) {
+            bail!("--retreat must be a non-negative number of metres");
+        }
+        if !(self.accel_limit.is_finite() && self.accel_limit > 0.0) {
+            bail!("--accel-limit must be positive");
+        }
+        o.rrt.max_nodes = self.max_nodes;
+        o.rrt.time_limit = Duration::from_secs_f64(self.time_limit);
+        o.margin = self.margin;
+        o.motion.sweep = (2.0 * self.margin).clamp(0.002, 0.01);
+        o.retreat_dz = self.retreat;
+        o.accel_limit = self.accel_limit.to_radians();
+        Ok(o)
+    }
+}
+
+/// The world and its robot, loaded with errors that name file and line.
+pub fn load(world: &Option<String>) -> Result<(World, Robot)> {
+    let spec = world.as_deref().unwrap_or(trussclimb::world::DEFAULT_WORLD);
+    let w = World::load(spec).map_err(anyhow::Error::new)?;
+    let robot = match &w.robot {
+        RobotSource::Builtin(name) => Robot::builtin(name)?,
+        RobotSource::File(p) => Robot::from_urdf_file(p)?,
+    };
+    Ok((w, robot))
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder, then rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .context("output path has no file name")?
+        .to_string_lossy()
+        .to_string();
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}
+
+pub fn print_json(v: &serde_json::Value) {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(v).unwrap_or_else(|_| "{}".into())
+    );
+}
+
+pub fn run(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Check { world, json } => check::run(&world, json),
+        Command::Plan {
+            world,
+            select,
+            planner,
+            out,
+            json,
+        } => plan::run(&world, &select, &planner, out.as_deref(), json),
+        Command::Verify { .. } => not_built("verify"),
+        Command::Bench { .. } => not_built("bench"),
+        Command::Replay { .. } => not_built("replay"),
+    }
+}
+
+fn not_built(what: &str) -> Result<ExitCode> {
+    eprintln!("trussclimb {what}: not built yet");
+    Ok(ExitCode::from(2))
+}

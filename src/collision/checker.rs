@@ -1,0 +1,251 @@
+//! The planner's collision model for one climbing step: the paper's Algorithm 1 with its
+//! comparison fixed, generalised to every link–pole pair and every non-adjacent link pair.
+//!
+//! Algorithm 1 in the paper reports a collision when the distance is *greater* than the sum
+//! of radii and only checks l1–l4 for self-collision; what it means (and what this does) is:
+//! collision iff `Seg2SegDist < r_link + r_pole + margin`, for every link capsule against
+//! every filtered pole segment, and for every pair of rigid groups not joined by a joint.
+//! The only excluded pair is the base gripper with the pole it holds.
+
+use nalgebra::{Isometry3, Point3};
+
+use super::segment::segment_distance_squared;
+use super::sphere_clip::clip_segment_to_sphere;
+use crate::robot::Robot;
+use crate::robot::capsule::Capsule;
+use crate::world::{Gripper, World};
+
+/// Default safety margin added to the sum of radii (m).
+pub const DEFAULT_MARGIN: f64 = 0.005;
+
+/// A pole as the planner sees it: the part inside the reach sphere, in the base frame.
+#[derive(Clone, Copy, Debug)]
+pub struct PoleSegment {
+    pub a: Point3<f64>,
+    pub b: Point3<f64>,
+    /// Cylinder: D/2; square: circumscribed radius.
+    pub radius: f64,
+    /// Index into `world.poles`.
+    pub pole: usize,
+}
+
+/// A robot capsule with the link and rigid group it belongs to.
+#[derive(Clone, Copy, Debug)]
+struct LinkCapsule {
+    link: usize,
+    group: usize,
+    local: Capsule,
+}
+
+/// What a check found first (for reports).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Hit {
+    Pole {
+        link: usize,
+        pole: usize,
+        clearance: f64,
+    },
+    SelfContact {
+        link_a: usize,
+        link_b: usize,
+        clearance: f64,
+    },
+}
+
+/// Collision checker for one step: base gripper fixed on its foothold.
+#[derive(Clone, Debug)]
+pub struct Checker {
+    pub base: Gripper,
+    pub margin: f64,
+    /// Base grasp frame in the world (the foothold's frame).
+    pub base_frame: Isometry3<f64>,
+    pub poles: Vec<PoleSegment>,
+    capsules: Vec<LinkCapsule>,
+    /// Capsule index pairs to check for self-collision.
+    self_pairs: Vec<(u16, u16)>,
+    /// The base gripper's group and the pole it holds (the one exclusion).
+    base_group: usize,
+    held_pole: usize,
+    n_links: usize,
+    poses: Vec<Isometry3<f64>>,
+    world_caps: Vec<Capsule>,
+}
+
+impl Checker {
+    /// Builds the model for a step whose base gripper holds `world.footholds[base_foothold]`.
+    /// The workspace filter (eq. 8–12, sphere at (0, 0, l1) of radius l234 plus the robot's
+    /// extent beyond the grasp frame and the margin) is applied here, once per step.
+    pub fn new(
+        robot: &Robot,
+        world: &World,
+        base: Gripper,
+        base_foothold: usize,
+        margin: f64,
+    ) -> Checker {
+        let foothold = &world.footholds[base_foothold];
+        let base_frame = foothold.frame;
+        let inv = base_frame.inverse();
+        let mut capsules = Vec::new();
+        for (i, l) in robot.links.iter().enumerate() {
+            for c in &l.capsules {
+                capsules.push(LinkCapsule {
+                    link: i,
+                    group: l.group,
+                    local: *c,
+                });
+            }
+        }
+        let mut self_pairs = Vec::new();
+        for i in 0..capsules.len() {
+            for j in i + 1..capsules.len() {
+                if !robot.groups_adjacent(capsules[i].group, capsules[j].group) {
+                    self_pairs.push((i as u16, j as u16));
+                }
+            }
+        }
+        // Extent of the swinging gripper's capsules beyond its grasp origin.
+        let swing = robot.grasp_link(base.other());
+        let swing_group = robot.links[swing].group;
+        let zero = vec![0.0; robot.dof()];
+        let poses = robot.link_poses(base.other(), &zero);
+        let extent = capsules
+            .iter()
+            .filter(|c| c.group == swing_group)
+            .map(|c| {
+                let w = c.local.transformed(&poses[c.link]);
+                w.a.coords.norm().max(w.b.coords.norm()) + w.radius
+            })
+            .fold(0.0, f64::max);
+        let centre = robot.reach_centre();
+        let max_pole_radius = world
+            .poles
+            .iter()
+            .map(|p| p.bounding_radius())
+            .fold(0.0, f64::max);
+        let filter_radius = robot.dims.l234() + extent + max_pole_radius + margin;
+        let mut poles = Vec::new();
+        for (k, pole) in world.poles.iter().enumerate() {
+            let p0 = inv * pole.p0;
+            let dir = inv.rotation * pole.dir;
+            if let Some((t1, t2)) =
+                clip_segment_to_sphere(&p0, &dir, pole.length, &centre, filter_radius)
+            {
+                poles.push(PoleSegment {
+                    a: p0 + dir.into_inner() * t1,
+                    b: p0 + dir.into_inner() * t2,
+                    radius: pole.bounding_radius(),
+                    pole: k,
+                });
+            }
+        }
+        let base_group = robot.links[robot.grasp_link(base)].group;
+        let n = capsules.len();
+        Checker {
+            base,
+            margin,
+            base_frame,
+            poles,
+            capsules,
+            self_pairs,
+            base_group,
+            held_pole: foothold.pole,
+            n_links: robot.links.len(),
+            poses: vec![Isometry3::identity(); robot.links.len()],
+            world_caps: vec![
+                Capsule {
+                    a: Point3::origin(),
+                    b: Point3::origin(),
+                    radius: 0.0
+                };
+                n
+            ],
+        }
+    }
+
+    fn place(&mut self, robot: &Robot, q: &[f64]) {
+        debug_assert_eq!(self.poses.len(), self.n_links);
+        robot.link_poses_into(self.base, q, &mut self.poses);
+        for (w, c) in self.world_caps.iter_mut().zip(&self.capsules) {
+            *w = c.local.transformed(&self.poses[c.link]);
+        }
+    }
+
+    /// Algorithm 1 (fixed): whether configuration `q` is in collision, with early exit.
+    pub fn in_collision(&mut self, robot: &Robot, q: &[f64]) -> bool {
+        self.place(robot, q);
+        for (c, lc) in self.world_caps.iter().zip(&self.capsules) {
+            for p in &self.poles {
+                if lc.group == self.base_group && p.pole == self.held_pole {
+                    continue;
+                }
+                let r = c.radius + p.radius + self.margin;
+                if segment_distance_squared(&c.a, &c.b, &p.a, &p.b) < r * r {
+                    return true;
+                }
+            }
+        }
+        for &(i, j) in &self.self_pairs {
+            let (a, b) = (&self.world_caps[i as usize], &self.world_caps[j as usize]);
+            let r = a.radius + b.radius + self.margin;
+            if segment_distance_squared(&a.a, &a.b, &b.a, &b.b) < r * r {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Smallest clearance (distance minus radii, margin not subtracted) over every checked
+    /// pair, and the pair that has it.
+    pub fn clearance(&mut self, robot: &Robot, q: &[f64]) -> (f64, Option<Hit>) {
+        self.place(robot, q);
+        let mut best = (f64::INFINITY, None);
+        for (c, lc) in self.world_caps.iter().zip(&self.capsules) {
+            for p in &self.poles {
+                if lc.group == self.base_group && p.pole == self.held_pole {
+                    continue;
+                }
+                let d =
+                    segment_distance_squared(&c.a, &c.b, &p.a, &p.b).sqrt() - c.radius - p.radius;
+                if d < best.0 {
+                    best = (
+                        d,
+                        Some(Hit::Pole {
+                            link: lc.link,
+                            pole: p.pole,
+                            clearance: d,
+                        }),
+                    );
+                }
+            }
+        }
+        for &(i, j) in &self.self_pairs {
+            let (a, b) = (&self.world_caps[i as usize], &self.world_caps[j as usize]);
+            let d = segment_distance_squared(&a.a, &a.b, &b.a, &b.b).sqrt() - a.radius - b.radius;
+            if d < best.0 {
+                let (la, lb) = (
+                    self.capsules[i as usize].link,
+                    self.capsules[j as usize].link,
+                );
+                best = (
+                    d,
+                    Some(Hit::SelfContact {
+                        link_a: la,
+                        link_b: lb,
+                        clearance: d,
+                    }),
+                );
+            }
+        }
+        best
+    }
+
+    /// The link capsules at `q`, in the base frame (for reports and tests).
+    pub fn capsules_at(&mut self, robot: &Robot, q: &[f64]) -> Vec<(usize, Capsule)> {
+        self.place(robot, q);
+        self.world_caps
+            .iter()
+            .zip(&self.capsules)
+            .map(|(w, c)| (c.link, *w))
+            .collect()
+    }
+}

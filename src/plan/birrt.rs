@@ -1,0 +1,289 @@
+//! Bi-RRT (RRT-Connect, Kuffner & LaValle 2000), the paper's Algorithm 2.
+//!
+//! Algorithm 2 as printed puts `SWAP(T_a, T_b)` after `return true`, inside the success
+//! branch, where it can never run; what it means (and what this does) is the standard
+//! RRT-Connect: extend one tree toward the sample, greedily connect the other tree to the
+//! new node, then swap the trees' roles every iteration.
+
+use std::time::{Duration, Instant};
+
+use rand::Rng;
+
+use super::motion::Motion;
+use super::space::{State, Target};
+use crate::robot::MAX_DOF;
+
+/// Planner limits (the paper: 500 nodes, goal bias 0.05).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct BiRrtConfig {
+    /// Max nodes in the two trees together.
+    pub max_nodes: usize,
+    pub time_limit: Duration,
+    /// Probability of sampling the other tree's root.
+    pub goal_bias: f64,
+    /// Max metric distance of one extension (normalised metric).
+    pub range: f64,
+}
+
+impl Default for BiRrtConfig {
+    fn default() -> Self {
+        BiRrtConfig {
+            max_nodes: 500,
+            time_limit: Duration::from_secs(5),
+            goal_bias: 0.05,
+            range: 0.08,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    state: State,
+    parent: u32,
+    /// Joint waypoints of the edge from the parent (range into `Tree::edges`).
+    edge_start: u32,
+    edge_len: u32,
+}
+
+#[derive(Default)]
+struct Tree {
+    nodes: Vec<Node>,
+    edges: Vec<[f64; MAX_DOF]>,
+}
+
+impl Tree {
+    fn rooted(s: State) -> Tree {
+        Tree {
+            nodes: vec![Node {
+                state: s,
+                parent: u32::MAX,
+                edge_start: 0,
+                edge_len: 0,
+            }],
+            edges: Vec::new(),
+        }
+    }
+
+    /// Joint path from the root to node `i` (root first).
+    fn path_to(&self, mut i: usize) -> Vec<[f64; MAX_DOF]> {
+        let mut rev: Vec<[f64; MAX_DOF]> = Vec::new();
+        loop {
+            let n = &self.nodes[i];
+            if n.parent == u32::MAX {
+                rev.push(n.state.q);
+                break;
+            }
+            let e = &self.edges[n.edge_start as usize..(n.edge_start + n.edge_len) as usize];
+            rev.extend(e.iter().rev());
+            i = n.parent as usize;
+        }
+        rev.reverse();
+        rev
+    }
+
+    /// States (tree vertices) from the root to node `i`.
+    fn states_to(&self, mut i: usize) -> Vec<State> {
+        let mut rev = vec![self.nodes[i].state];
+        while self.nodes[i].parent != u32::MAX {
+            i = self.nodes[i].parent as usize;
+            rev.push(self.nodes[i].state);
+        }
+        rev.reverse();
+        rev
+    }
+}
+
+enum Extend {
+    Trapped,
+    Advanced(usize),
+    Reached(usize),
+}
+
+/// A Bi-RRT solution.
+pub struct BiRrtResult {
+    /// Dense joint path from the start root to the goal root (every edge's waypoints).
+    pub joint_path: Vec<[f64; MAX_DOF]>,
+    /// The tree vertices along the path, start to goal.
+    pub vertices: Vec<State>,
+    pub stats: BiRrtStats,
+    /// Swing-gripper positions of both trees' edges, for recording (`(parent, child)` pairs).
+    pub tree_edges: Vec<[nalgebra::Vector3<f64>; 2]>,
+}
+
+/// The paper's Table 1 counters.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct BiRrtStats {
+    pub iterations: u64,
+    pub tree_nodes: u64,
+    pub sampling_time_s: f64,
+    pub nearest_time_s: f64,
+}
+
+/// Why the planner stopped without a path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BiRrtFailure {
+    NodeLimit,
+    TimeLimit,
+}
+
+struct Grower<'m, 'a> {
+    motion: &'m mut Motion<'a>,
+    cfg: BiRrtConfig,
+    scratch: Vec<[f64; MAX_DOF]>,
+    nearest_time: Duration,
+}
+
+impl Grower<'_, '_> {
+    fn nearest(&mut self, tree: &Tree, t: &Target) -> usize {
+        let t0 = Instant::now();
+        let space = &self.motion.space;
+        let mut best = (f64::INFINITY, 0);
+        for (i, n) in tree.nodes.iter().enumerate() {
+            let d = space.distance(&n.state, t);
+            if d < best.0 {
+                best = (d, i);
+            }
+        }
+        self.nearest_time += t0.elapsed();
+        best.1
+    }
+
+    /// One RRT extension of `tree` toward `t`. `exact_q`: when reaching `t` must land on
+    /// this joint configuration (connecting to the other tree's node).
+    fn extend(&mut self, tree: &mut Tree, t: &Target, exact_q: Option<&[f64; MAX_DOF]>) -> Extend {
+        let near = self.nearest(tree, t);
+        let from = tree.nodes[near].state;
+        let d = self.motion.space.distance(&from, t);
+        let reach = d <= self.cfg.range;
+        let goal = if reach {
+            *t
+        } else {
+            self.motion.space.interpolate(&from, t, self.cfg.range / d)
+        };
+        self.scratch.clear();
+        let Some(mut st) = self.motion.edge(&from, &goal, &mut self.scratch) else {
+            return Extend::Trapped;
+        };
+        if reach {
+            if let Some(q) = exact_q {
+                let dof = self.motion.space.dof;
+                if (0..dof).any(|k| (st.q[k] - q[k]).abs() > 1e-6) {
+                    return Extend::Trapped;
+                }
+                st.q = *q;
+            }
+        }
+        let edge_start = tree.edges.len() as u32;
+        tree.edges.extend_from_slice(&self.scratch);
+        tree.nodes.push(Node {
+            state: st,
+            parent: near as u32,
+            edge_start,
+            edge_len: self.scratch.len() as u32,
+        });
+        let i = tree.nodes.len() - 1;
+        if reach {
+            Extend::Reached(i)
+        } else {
+            Extend::Advanced(i)
+        }
+    }
+}
+
+/// Grows trees from `start` and `goal` until they connect.
+pub fn plan<R: Rng>(
+    motion: &mut Motion<'_>,
+    start: State,
+    goal: State,
+    cfg: &BiRrtConfig,
+    rng: &mut R,
+) -> Result<BiRrtResult, (BiRrtFailure, BiRrtStats)> {
+    let t0 = Instant::now();
+    let mut trees = [Tree::rooted(start), Tree::rooted(goal)];
+    // `a` is the index of the tree extended toward the sample this iteration.
+    let mut a = 0usize;
+    let mut stats = BiRrtStats::default();
+    let mut sampling = Duration::ZERO;
+    let mut g = Grower {
+        motion,
+        cfg: *cfg,
+        scratch: Vec::new(),
+        nearest_time: Duration::ZERO,
+    };
+    loop {
+        let nodes = trees[0].nodes.len() + trees[1].nodes.len();
+        stats.tree_nodes = nodes as u64;
+        stats.nearest_time_s = g.nearest_time.as_secs_f64();
+        stats.sampling_time_s = sampling.as_secs_f64();
+        if nodes >= cfg.max_nodes {
+            return Err((BiRrtFailure::NodeLimit, stats));
+        }
+        if t0.elapsed() > cfg.time_limit {
+            return Err((BiRrtFailure::TimeLimit, stats));
+        }
+        stats.iterations += 1;
+        let ts = Instant::now();
+        let sample = if rng.gen_bool(cfg.goal_bias) {
+            g.motion.space.target_of(&trees[1 - a].nodes[0].state)
+        } else {
+            g.motion.space.sample(rng)
+        };
+        sampling += ts.elapsed();
+        let (ta, tb) = if a == 0 {
+            let (x, y) = trees.split_at_mut(1);
+            (&mut x[0], &mut y[0])
+        } else {
+            let (x, y) = trees.split_at_mut(1);
+            (&mut y[0], &mut x[0])
+        };
+        let new_a = match g.extend(ta, &sample, None) {
+            Extend::Trapped => None,
+            Extend::Advanced(i) | Extend::Reached(i) => Some(i),
+        };
+        if let Some(ia) = new_a {
+            // Connect: extend T_b toward the new node until reached or trapped.
+            let target_state = ta.nodes[ia].state;
+            let target = g.motion.space.target_of(&target_state);
+            loop {
+                if ta.nodes.len() + tb.nodes.len() >= cfg.max_nodes {
+                    break;
+                }
+                match g.extend(tb, &target, Some(&target_state.q)) {
+                    Extend::Trapped => break,
+                    Extend::Advanced(_) => continue,
+                    Extend::Reached(ib) => {
+                        let (start_tree, goal_tree, is, ig) = if a == 0 {
+                            (&*ta, &*tb, ia, ib)
+                        } else {
+                            (&*tb, &*ta, ib, ia)
+                        };
+                        let mut joint_path = start_tree.path_to(is);
+                        let mut back = goal_tree.path_to(ig);
+                        back.reverse();
+                        joint_path.extend(back.into_iter().skip(1));
+                        let mut vertices = start_tree.states_to(is);
+                        let mut vb = goal_tree.states_to(ig);
+                        vb.reverse();
+                        vertices.extend(vb.into_iter().skip(1));
+                        stats.tree_nodes = (ta.nodes.len() + tb.nodes.len()) as u64;
+                        stats.nearest_time_s = g.nearest_time.as_secs_f64();
+                        stats.sampling_time_s = sampling.as_secs_f64();
+                        let mut tree_edges = Vec::new();
+                        for t in [&*ta, &*tb] {
+                            for n in t.nodes.iter().skip(1) {
+                                tree_edges.push([t.nodes[n.parent as usize].state.p, n.state.p]);
+                            }
+                        }
+                        return Ok(BiRrtResult {
+                            joint_path,
+                            vertices,
+                            stats,
+                            tree_edges,
+                        });
+                    }
+                }
+            }
+        }
+        a = 1 - a;
+    }
+}

@@ -1,0 +1,343 @@
+//! State validity and motion validation (OMPL's StateValidityChecker + MotionValidator).
+//!
+//! A state is valid when IK has a solution within limits on the same branch as its
+//! neighbour (no jump between IK branches) and the collision model is free. An edge is
+//! interpolated in its own space at most `task_step` metres / `angle_step` radians apart
+//! (the paper's 40 mm), each intermediate state solved by IK nearest the previous one with
+//! at most `max_joint_jump` of motion per joint; the resulting joint polyline is what the
+//! robot executes, and it is collision-checked at points no more than `sweep` metres of
+//! motion apart, in bisection order so that collisions are found early. With a safety
+//! margin m and sweep ≤ 2m, two free checks bound the clearance of everything between them
+//! from below by m − sweep/2 ≥ 0.
+
+use std::time::{Duration, Instant};
+
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+
+use super::space::{Space, State, Target, frame_5d};
+use crate::collision::Checker;
+use crate::robot::{IkSolutions, MAX_DOF, Robot, RobotKind};
+use crate::world::Gripper;
+
+/// Resolutions of the motion validator.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct MotionConfig {
+    /// Max swing-gripper translation between interpolated task states (m); the paper's 40 mm.
+    pub task_step: f64,
+    /// Max orientation change between interpolated task states (rad).
+    pub angle_step: f64,
+    /// Max joint motion between consecutive IK solutions along an edge (rad).
+    pub max_joint_jump: f64,
+    /// Max motion of any robot point between two collision checks (m).
+    pub sweep: f64,
+}
+
+impl Default for MotionConfig {
+    fn default() -> Self {
+        MotionConfig {
+            task_step: 0.04,
+            angle_step: 4f64.to_radians(),
+            max_joint_jump: 5f64.to_radians(),
+            sweep: 0.01,
+        }
+    }
+}
+
+/// Counters and the time split reported by `plan` and `bench`.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct MotionStats {
+    pub state_checks: u64,
+    pub ik_calls: u64,
+    #[serde(skip)]
+    pub ik_time: Duration,
+    #[serde(skip)]
+    pub collision_time: Duration,
+}
+
+/// Validates states and edges of one step.
+pub struct Motion<'a> {
+    pub robot: &'a Robot,
+    pub checker: Checker,
+    pub space: Space,
+    pub cfg: MotionConfig,
+    pub stats: MotionStats,
+    base: Gripper,
+    sweep_radii: [f64; MAX_DOF],
+    shoulder: Point3<f64>,
+    ik: IkSolutions,
+    waypoints: Vec<[f64; MAX_DOF]>,
+    check_points: Vec<(u32, f64)>,
+    /// Measure IK and collision time (costs two clock reads per call).
+    pub timed: bool,
+}
+
+/// max_j |a_j − b_j|
+fn jump(a: &[f64; MAX_DOF], b: &[f64; MAX_DOF], dof: usize) -> f64 {
+    (0..dof).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max)
+}
+
+impl<'a> Motion<'a> {
+    pub fn new(robot: &'a Robot, checker: Checker, space: Space, cfg: MotionConfig) -> Motion<'a> {
+        let base = checker.base;
+        Motion {
+            robot,
+            sweep_radii: robot.joint_sweep_radii(base),
+            shoulder: robot.reach_centre(),
+            checker,
+            space,
+            cfg,
+            stats: MotionStats::default(),
+            base,
+            ik: IkSolutions::default(),
+            waypoints: Vec::new(),
+            check_points: Vec::new(),
+            timed: false,
+        }
+    }
+
+    pub fn base(&self) -> Gripper {
+        self.base
+    }
+
+    /// A state from joints (FK for the pose).
+    pub fn state_from_q(&self, q: &[f64]) -> State {
+        let mut qa = [0.0; MAX_DOF];
+        qa[..q.len()].copy_from_slice(q);
+        let t = self.robot.swing_pose(self.base, q);
+        State {
+            p: t.translation.vector,
+            rot: t.rotation,
+            n: nalgebra::Unit::new_unchecked(t.rotation * Vector3::x()),
+            q: qa,
+        }
+    }
+
+    /// The grasp frame a target asks for, given the neighbouring state (eq. 13 in 5D).
+    fn target_pose(&self, t: &Target, prev: &State) -> Option<Isometry3<f64>> {
+        match t {
+            Target::Joints(_) => None,
+            Target::Pose { p, n, rot } => {
+                let r = match (rot, self.space.robot_kind) {
+                    (Some(r), _) => *r,
+                    (None, RobotKind::Climbot6D) => prev.rot,
+                    (None, RobotKind::Climbot5D) => {
+                        frame_5d(p, n, &(prev.rot * Vector3::z()), &self.shoulder)
+                    }
+                };
+                Some(Isometry3::from_parts(Translation3::from(*p), r))
+            }
+        }
+    }
+
+    /// The state for `t` on the IK branch nearest `prev` (None when unreachable there).
+    pub fn realize(&mut self, t: &Target, prev: &State) -> Option<State> {
+        match t {
+            Target::Joints(q) => {
+                if !self.robot.within_limits(&q[..self.space.dof]) {
+                    return None;
+                }
+                Some(self.state_from_q(&q[..self.space.dof]))
+            }
+            Target::Pose { .. } => {
+                let pose = self.target_pose(t, prev)?;
+                let t0 = self.timed.then(Instant::now);
+                self.robot.ik(self.base, &pose, &mut self.ik);
+                self.stats.ik_calls += 1;
+                if let Some(t0) = t0 {
+                    self.stats.ik_time += t0.elapsed();
+                }
+                let dof = self.space.dof;
+                let mut best: Option<(f64, usize)> = None;
+                for (i, s) in self.ik.iter().enumerate() {
+                    let d = (0..dof)
+                        .map(|k| (s[k] - prev.q[k]).abs())
+                        .fold(0.0, f64::max);
+                    if best.is_none_or(|(bd, _)| d < bd) {
+                        best = Some((d, i));
+                    }
+                }
+                let (_, i) = best?;
+                let mut q = [0.0; MAX_DOF];
+                q[..dof].copy_from_slice(self.ik.get(i));
+                let n = match t {
+                    Target::Pose { n, .. } if self.space.robot_kind == RobotKind::Climbot5D => *n,
+                    _ => nalgebra::Unit::new_unchecked(pose.rotation * Vector3::x()),
+                };
+                Some(State {
+                    p: pose.translation.vector,
+                    rot: pose.rotation,
+                    n,
+                    q,
+                })
+            }
+        }
+    }
+
+    /// Collision check of one configuration (counts as a state check).
+    pub fn collision_free(&mut self, q: &[f64]) -> bool {
+        let t0 = self.timed.then(Instant::now);
+        let free = !self.checker.in_collision(self.robot, q);
+        self.stats.state_checks += 1;
+        if let Some(t0) = t0 {
+            self.stats.collision_time += t0.elapsed();
+        }
+        free
+    }
+
+    /// Σ |Δq_j|·R_j: how far any robot point can move along a straight joint segment.
+    pub fn sweep_bound(&self, a: &[f64; MAX_DOF], b: &[f64; MAX_DOF]) -> f64 {
+        (0..self.space.dof)
+            .map(|j| (a[j] - b[j]).abs() * self.sweep_radii[j])
+            .sum()
+    }
+
+    /// Validates the edge `from → to` and returns the state reached, appending the joint
+    /// waypoints after `from` to `out`. `None` if IK fails or jumps, or a check collides.
+    pub fn edge(
+        &mut self,
+        from: &State,
+        to: &Target,
+        out: &mut Vec<[f64; MAX_DOF]>,
+    ) -> Option<State> {
+        let dof = self.space.dof;
+        let k = match to {
+            Target::Joints(q) => (jump(&from.q, q, dof) / self.cfg.max_joint_jump)
+                .ceil()
+                .max(1.0) as usize,
+            Target::Pose { p, n, rot } => {
+                let dp = (from.p - p).norm();
+                let ang = match rot {
+                    Some(r) if self.space.robot_kind == RobotKind::Climbot6D => {
+                        from.rot.angle_to(r)
+                    }
+                    _ => from.n.angle(n),
+                };
+                (dp / self.cfg.task_step)
+                    .max(ang / self.cfg.angle_step)
+                    .ceil()
+                    .max(1.0) as usize
+            }
+        };
+        self.waypoints.clear();
+        self.waypoints.push(from.q);
+        let mut prev = *from;
+        for i in 1..=k {
+            let s1 = i as f64 / k as f64;
+            let s0 = (i - 1) as f64 / k as f64;
+            prev = self.refine(from, to, s0, s1, &prev, 0)?;
+        }
+        // The exact end: a task target with a full frame must be reached on the same branch.
+        if let (Target::Pose { rot: Some(r), .. }, RobotKind::Climbot5D) =
+            (to, self.space.robot_kind)
+        {
+            if prev.rot.angle_to(r) > 1e-6 {
+                return None;
+            }
+        }
+        if !self.polyline_free() {
+            return None;
+        }
+        out.extend_from_slice(&self.waypoints[1..]);
+        Some(prev)
+    }
+
+    /// IK-continuous states from s0 (state `prev`) to s1, bisecting where a joint jumps.
+    fn refine(
+        &mut self,
+        from: &State,
+        to: &Target,
+        s0: f64,
+        s1: f64,
+        prev: &State,
+        depth: u32,
+    ) -> Option<State> {
+        let t = self.space.interpolate(from, to, s1);
+        let st = self.realize(&t, prev)?;
+        if jump(&st.q, &prev.q, self.space.dof) <= self.cfg.max_joint_jump {
+            self.waypoints.push(st.q);
+            return Some(st);
+        }
+        if depth >= 4 || matches!(to, Target::Joints(_)) {
+            return None;
+        }
+        let mid = 0.5 * (s0 + s1);
+        let m = self.refine(from, to, s0, mid, prev, depth + 1)?;
+        self.refine(from, to, mid, s1, &m, depth + 1)
+    }
+
+    /// Checks the joint polyline in `self.waypoints` (its first point is known valid).
+    fn polyline_free(&mut self) -> bool {
+        self.check_points.clear();
+        for i in 1..self.waypoints.len() {
+            let m = (self.sweep_bound(&self.waypoints[i - 1], &self.waypoints[i]) / self.cfg.sweep)
+                .ceil()
+                .max(1.0) as usize;
+            for j in 1..=m {
+                self.check_points
+                    .push(((i - 1) as u32, j as f64 / m as f64));
+            }
+        }
+        let n = self.check_points.len();
+        // Bisection (van der Corput) order: the end first, then halves, quarters, ...
+        let mut order_bits = 0;
+        while (1usize << order_bits) < n {
+            order_bits += 1;
+        }
+        let mut visited = 0;
+        let last = n - 1;
+        if !self.check_index(last) {
+            return false;
+        }
+        visited += 1;
+        let total = 1usize << order_bits;
+        for r in 0..total {
+            let idx = reverse_bits(r, order_bits);
+            if idx >= last {
+                continue;
+            }
+            if !self.check_index(idx) {
+                return false;
+            }
+            visited += 1;
+        }
+        debug_assert_eq!(visited, n);
+        true
+    }
+
+    fn check_index(&mut self, idx: usize) -> bool {
+        let (seg, f) = self.check_points[idx];
+        let (a, b) = (
+            self.waypoints[seg as usize],
+            self.waypoints[seg as usize + 1],
+        );
+        let mut q = [0.0; MAX_DOF];
+        for j in 0..self.space.dof {
+            q[j] = if f >= 1.0 {
+                b[j]
+            } else {
+                a[j] + (b[j] - a[j]) * f
+            };
+        }
+        self.collision_free(&q[..self.space.dof])
+    }
+
+    /// Validates an arbitrary joint polyline (its first point included).
+    pub fn joint_path_free(&mut self, path: &[[f64; MAX_DOF]]) -> bool {
+        let Some(first) = path.first() else {
+            return true;
+        };
+        if !self.collision_free(&first[..self.space.dof]) {
+            return false;
+        }
+        self.waypoints.clear();
+        self.waypoints.extend_from_slice(path);
+        path.len() < 2 || self.polyline_free()
+    }
+}
+
+fn reverse_bits(x: usize, bits: u32) -> usize {
+    if bits == 0 {
+        return 0;
+    }
+    x.reverse_bits() >> (usize::BITS - bits)
+}

@@ -1,0 +1,152 @@
+//! Path simplification (the paper's Fig. 6): a linear shortcut of the piecewise-linear
+//! Bi-RRT path, then a rational cubic B-spline through the shortcut vertices (positions),
+//! orientations interpolated per polyline edge. The curve is re-validated at the planning
+//! resolution; where it is invalid, the weights of the nearby vertices are raised so the
+//! curve moves toward the (valid) polyline, which it reaches in the limit — after a bounded
+//! number of rounds the shortcut polyline itself is used.
+
+use super::motion::Motion;
+use super::space::{SpaceKind, State, Target};
+use super::spline::RationalCubicBSpline;
+use crate::robot::{MAX_DOF, RobotKind};
+
+/// Weight rounds before falling back to the polyline.
+const MAX_WEIGHT_ROUNDS: usize = 6;
+const WEIGHT_FACTOR: f64 = 8.0;
+
+/// A shortcut path: vertices and the executed joint polyline through them.
+pub struct Shortcut {
+    pub vertices: Vec<State>,
+    pub joint_path: Vec<[f64; MAX_DOF]>,
+}
+
+/// Greedy shortcut: from each kept vertex, jump to the farthest later vertex reachable by a
+/// valid straight edge (in the planning space) that lands on the same joints.
+pub fn shortcut(motion: &mut Motion<'_>, vertices: &[State]) -> Shortcut {
+    let mut kept = vec![vertices[0]];
+    let mut joint_path = vec![vertices[0].q];
+    let mut i = 0;
+    let mut buf = Vec::new();
+    while i + 1 < vertices.len() {
+        let mut next = i + 1;
+        let mut next_path: Option<Vec<[f64; MAX_DOF]>> = None;
+        for j in (i + 2..vertices.len()).rev() {
+            buf.clear();
+            let t = motion.space.target_of(&vertices[j]);
+            if let Some(st) = motion.edge(&vertices[i], &t, &mut buf) {
+                if same_q(&st.q, &vertices[j].q, motion.space.dof) {
+                    next = j;
+                    next_path = Some(buf.clone());
+                    break;
+                }
+            }
+        }
+        let path = match next_path {
+            Some(p) => p,
+            None => {
+                buf.clear();
+                let t = motion.space.target_of(&vertices[next]);
+                // The original tree edge is valid; re-derive its waypoints.
+                match motion.edge(&vertices[i], &t, &mut buf) {
+                    Some(_) => buf.clone(),
+                    None => vec![vertices[next].q],
+                }
+            }
+        };
+        joint_path.extend(path);
+        if let Some(l) = joint_path.last_mut() {
+            *l = vertices[next].q;
+        }
+        kept.push(vertices[next]);
+        i = next;
+    }
+    Shortcut {
+        vertices: kept,
+        joint_path,
+    }
+}
+
+fn same_q(a: &[f64; MAX_DOF], b: &[f64; MAX_DOF], dof: usize) -> bool {
+    (0..dof).all(|k| (a[k] - b[k]).abs() <= 1e-6)
+}
+
+/// The B-spline smoothing of a task-space shortcut; `None` when the spline cannot be made
+/// valid (the caller keeps the polyline). Joint space paths are not splined (shortcut only).
+pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DOF]>> {
+    if motion.space.kind != SpaceKind::Task || sc.vertices.len() < 3 {
+        return None;
+    }
+    let positions: Vec<_> = sc.vertices.iter().map(|v| v.p).collect();
+    let mut spline = RationalCubicBSpline::new(&positions).ok()?;
+    let length: f64 = positions.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    let angle: f64 = sc
+        .vertices
+        .windows(2)
+        .map(|w| w[0].rot.angle_to(&w[1].rot))
+        .sum();
+    let n = ((length / motion.cfg.task_step)
+        .max(angle / motion.cfg.angle_step)
+        .ceil() as usize
+        * 2)
+    .max(8);
+    let start = sc.vertices[0];
+    let goal = *sc.vertices.last()?;
+    let mut targets = Vec::with_capacity(n);
+    let mut buf = Vec::new();
+    for _round in 0..MAX_WEIGHT_ROUNDS {
+        targets.clear();
+        for k in 1..=n {
+            let u = k as f64 / n as f64;
+            if k == n {
+                targets.push(motion.space.target_of(&goal));
+                break;
+            }
+            let p = spline.evaluate(u);
+            let (seg, s) = spline.segment_at(u);
+            let (a, b) = (
+                &sc.vertices[seg],
+                &sc.vertices[(seg + 1).min(sc.vertices.len() - 1)],
+            );
+            let orient = motion.space.interpolate(a, &motion.space.target_of(b), s);
+            let t = match orient {
+                Target::Pose { n, rot, .. } => match motion.space.robot_kind {
+                    RobotKind::Climbot6D => Target::Pose { p, n, rot },
+                    RobotKind::Climbot5D => Target::Pose { p, n, rot: None },
+                },
+                j => j,
+            };
+            targets.push(t);
+        }
+        buf.clear();
+        buf.push(start.q);
+        let mut prev = start;
+        let mut failed = None;
+        for (k, t) in targets.iter().enumerate() {
+            match motion.edge(&prev, t, &mut buf) {
+                Some(st) => prev = st,
+                None => {
+                    failed = Some(k);
+                    break;
+                }
+            }
+        }
+        match failed {
+            None if same_q(&prev.q, &goal.q, motion.space.dof) => {
+                if let Some(l) = buf.last_mut() {
+                    *l = goal.q;
+                }
+                return Some(buf);
+            }
+            None => return None,
+            Some(k) => {
+                let u = (k + 1) as f64 / n as f64;
+                let (seg, _) = spline.segment_at(u);
+                for v in seg.saturating_sub(1)..=(seg + 2).min(sc.vertices.len() - 1) {
+                    let w = spline.weight(v).unwrap_or(1.0) * WEIGHT_FACTOR;
+                    spline.set_weight(v, w).ok()?;
+                }
+            }
+        }
+    }
+    None
+}

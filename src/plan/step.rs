@@ -1,0 +1,405 @@
+//! One climbing step end to end (eq. 4–7): IK of both footholds, the pre-process retreat
+//! P → P′ and post-process approach Q′ → Q along the gripper's z axis (and Δx along the
+//! pole), Bi-RRT between P′ and Q′, shortcut + B-spline smoothing, time parameterisation
+//! with the URDF velocity limits and the acceleration limit, and the plan-file step.
+
+use std::time::Instant;
+
+use nalgebra::{Isometry3, Translation3, Vector3};
+use rand::Rng;
+
+use super::birrt::{self, BiRrtConfig, BiRrtFailure, BiRrtStats};
+use super::file::{PlanStep, Pose, Sample, Stats};
+use super::motion::{Motion, MotionConfig, MotionStats};
+use super::simplify;
+use super::space::{Space, SpaceKind, State, Target};
+use super::timing;
+use crate::collision::{Checker, DEFAULT_MARGIN, Hit};
+use crate::robot::{MAX_DOF, Robot};
+use crate::world::{Gripper, World};
+
+/// Everything that shapes a plan (all defaults are the paper's or DESIGN.md's).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct PlanOptions {
+    pub space: SpaceKind,
+    pub rrt: BiRrtConfig,
+    pub motion: MotionConfig,
+    /// Safety margin added to the sum of radii (m).
+    pub margin: f64,
+    /// Retreat / approach along +z of the gripper frame (eq. 5).
+    pub retreat_dz: f64,
+    /// Offset along the pole (x of the gripper frame) of the retreat (eq. 5).
+    pub retreat_dx: f64,
+    /// Joint acceleration limit (rad/s²); the URDF has no field for it.
+    pub accel_limit: f64,
+    /// Output resolution: max joint motion between samples (rad).
+    pub sample_joint_step: f64,
+    /// Output resolution: max swing-gripper motion between samples (m).
+    pub sample_tip_step: f64,
+}
+
+impl Default for PlanOptions {
+    fn default() -> Self {
+        PlanOptions {
+            space: SpaceKind::Task,
+            rrt: BiRrtConfig::default(),
+            motion: MotionConfig::default(),
+            margin: DEFAULT_MARGIN,
+            retreat_dz: 0.08,
+            retreat_dx: 0.0,
+            accel_limit: 120f64.to_radians(),
+            sample_joint_step: 1f64.to_radians(),
+            sample_tip_step: 0.010,
+        }
+    }
+}
+
+/// One step to plan: which gripper holds which foothold, and where the other one goes.
+#[derive(Clone, Debug)]
+pub struct StepRequest {
+    pub id: String,
+    pub base: Gripper,
+    pub base_foothold: usize,
+    pub from: usize,
+    pub to: usize,
+    /// The robot's configuration at the start (a climb carries it over); otherwise the
+    /// planner chooses among the IK solutions of the initial foothold.
+    pub start_q: Option<Vec<f64>>,
+}
+
+/// Why a step could not be planned (exit code 1: the input was fine, the check failed).
+#[derive(thiserror::Error, Debug, Clone)]
+pub enum PlanError {
+    #[error(
+        "step \"{step}\": {end} foothold \"{foothold}\" is unreachable (no IK solution within joint limits)"
+    )]
+    Unreachable {
+        step: String,
+        end: &'static str,
+        foothold: String,
+    },
+    #[error(
+        "step \"{step}\": every IK solution at the {end} foothold \"{foothold}\" is in collision ({hit})"
+    )]
+    EndInCollision {
+        step: String,
+        end: &'static str,
+        foothold: String,
+        hit: String,
+    },
+    #[error(
+        "step \"{step}\": the straight {what} of the gripper along its axis is blocked for every IK solution"
+    )]
+    RetreatBlocked { step: String, what: &'static str },
+    #[error(
+        "step \"{step}\": no path found ({reason} after {iterations} iterations, {nodes} tree nodes)"
+    )]
+    NoPath {
+        step: String,
+        reason: &'static str,
+        iterations: u64,
+        nodes: u64,
+    },
+    #[error("step \"{step}\": internal error: {message}")]
+    Internal { step: String, message: String },
+    #[error(
+        "step \"{step}\": the given start configuration does not hold the initial foothold (off by {error_m:.2e} m)"
+    )]
+    BadStart { step: String, error_m: f64 },
+}
+
+/// The planned step with everything reports and benchmarks want.
+#[derive(Clone, Debug)]
+pub struct StepPlan {
+    pub step: PlanStep,
+    pub rrt: BiRrtStats,
+    pub motion: MotionStats,
+    /// Swing-gripper path lengths (m) of the Bi-RRT path, the shortcut and the smoothed one.
+    pub raw_length_m: f64,
+    pub shortcut_length_m: f64,
+    pub smoothed_length_m: f64,
+    pub smoothing_time_s: f64,
+    /// World positions of the swing gripper along the executed plan.
+    pub path_world: Vec<Vector3<f64>>,
+    /// World positions of the two trees' edges.
+    pub tree_edges_world: Vec<[Vector3<f64>; 2]>,
+}
+
+fn hit_text(robot: &Robot, world: &World, hit: &Option<Hit>) -> String {
+    match hit {
+        Some(Hit::Pole {
+            link,
+            pole,
+            clearance,
+        }) => {
+            format!(
+                "link {} vs pole \"{}\", clearance {:.1} mm",
+                robot.links[*link].name,
+                world.poles[*pole].id,
+                clearance * 1e3
+            )
+        }
+        Some(Hit::SelfContact {
+            link_a,
+            link_b,
+            clearance,
+        }) => format!(
+            "link {} vs link {}, clearance {:.1} mm",
+            robot.links[*link_a].name,
+            robot.links[*link_b].name,
+            clearance * 1e3
+        ),
+        None => "no pair".into(),
+    }
+}
+
+/// Joint polyline length of the swing gripper's grasp origin (base frame).
+fn tip_length(motion: &Motion<'_>, path: &[[f64; MAX_DOF]]) -> f64 {
+    let dof = motion.space.dof;
+    let mut len = 0.0;
+    let mut prev: Option<Vector3<f64>> = None;
+    for q in path {
+        let p = motion
+            .robot
+            .swing_pose(motion.base(), &q[..dof])
+            .translation
+            .vector;
+        if let Some(a) = prev {
+            len += (p - a).norm();
+        }
+        prev = Some(p);
+    }
+    len
+}
+
+/// The straight pre/post-process segment from the foothold state to its offset pose
+/// (eq. 5–7), validated like any edge. Returns the offset state and the waypoints.
+fn offset_segment(
+    motion: &mut Motion<'_>,
+    at: &State,
+    offset: &Isometry3<f64>,
+) -> Option<(State, Vec<[f64; MAX_DOF]>)> {
+    let frame = Isometry3::from_parts(Translation3::from(at.p), at.rot) * offset;
+    let t = Target::Pose {
+        p: frame.translation.vector,
+        n: nalgebra::Unit::new_unchecked(frame.rotation * Vector3::x()),
+        rot: Some(frame.rotation),
+    };
+    let mut w = vec![at.q];
+    let end = motion.edge(at, &t, &mut w)?;
+    Some((end, w))
+}
+
+/// Plans one step. Deterministic for a given `rng` state.
+pub fn plan_step<R: Rng>(
+    robot: &Robot,
+    world: &World,
+    req: &StepRequest,
+    opts: &PlanOptions,
+    rng: &mut R,
+) -> Result<StepPlan, PlanError> {
+    let t_start = Instant::now();
+    let dof = robot.dof();
+    let base_frame = world.footholds[req.base_foothold].frame;
+    let inv = base_frame.inverse();
+    let p_frame = inv * world.footholds[req.from].frame;
+    let q_frame = inv * world.footholds[req.to].frame;
+    let checker = Checker::new(robot, world, req.base, req.base_foothold, opts.margin);
+    let space = Space::new(robot, opts.space);
+    let mut motion = Motion::new(robot, checker, space, opts.motion);
+    let offset = Isometry3::translation(opts.retreat_dx, 0.0, opts.retreat_dz);
+
+    // Initial and goal configurations (eq. 4) with their straight retreat/approach.
+    let mut ends: [Vec<(State, Vec<[f64; MAX_DOF]>)>; 2] = [Vec::new(), Vec::new()];
+    for (k, (frame, fh)) in [(p_frame, req.from), (q_frame, req.to)]
+        .into_iter()
+        .enumerate()
+    {
+        let end = if k == 0 { "initial" } else { "target" };
+        let foothold = world.footholds[fh].id.clone();
+        let sols: Vec<Vec<f64>> = match (&req.start_q, k) {
+            (Some(q), 0) => {
+                let err = (robot.swing_pose(req.base, q).translation.vector
+                    - frame.translation.vector)
+                    .norm();
+                if q.len() != dof || err > 1e-6 {
+                    return Err(PlanError::BadStart {
+                        step: req.id.clone(),
+                        error_m: err,
+                    });
+                }
+                vec![q.clone()]
+            }
+            _ => robot.ik_all(req.base, &frame),
+        };
+        if sols.is_empty() {
+            return Err(PlanError::Unreachable {
+                step: req.id.clone(),
+                end,
+                foothold,
+            });
+        }
+        let (mut n_free, mut last_hit) = (0, None);
+        for q in &sols {
+            if !motion.collision_free(q) {
+                last_hit = motion.checker.clearance(robot, q).1;
+                continue;
+            }
+            n_free += 1;
+            let st = State {
+                rot: frame.rotation,
+                p: frame.translation.vector,
+                ..motion.state_from_q(q)
+            };
+            if let Some(seg) = offset_segment(&mut motion, &st, &offset) {
+                ends[k].push(seg);
+            }
+        }
+        if n_free == 0 {
+            let hit = hit_text(robot, world, &last_hit);
+            return Err(PlanError::EndInCollision {
+                step: req.id.clone(),
+                end,
+                foothold,
+                hit,
+            });
+        }
+        if ends[k].is_empty() {
+            return Err(PlanError::RetreatBlocked {
+                step: req.id.clone(),
+                what: if k == 0 { "retreat" } else { "approach" },
+            });
+        }
+    }
+    // Try start/goal branch pairs, nearest in joint space first, within the limits.
+    let mut pairs: Vec<(usize, usize, f64)> = Vec::new();
+    for (i, (s, _)) in ends[0].iter().enumerate() {
+        for (j, (g, _)) in ends[1].iter().enumerate() {
+            let d = (0..dof)
+                .map(|k| (s.q[k] - g.q[k]).abs())
+                .fold(0.0, f64::max);
+            pairs.push((i, j, d));
+        }
+    }
+    pairs.sort_by(|a, b| a.2.total_cmp(&b.2));
+    let mut total = BiRrtStats::default();
+    let mut failure = BiRrtFailure::NodeLimit;
+    let mut found = None;
+    for (i, j, _) in &pairs {
+        let mut cfg = opts.rrt;
+        cfg.time_limit = opts.rrt.time_limit.saturating_sub(t_start.elapsed());
+        if cfg.time_limit.is_zero() {
+            failure = BiRrtFailure::TimeLimit;
+            break;
+        }
+        match birrt::plan(&mut motion, ends[0][*i].0, ends[1][*j].0, &cfg, rng) {
+            Ok(r) => {
+                total.iterations += r.stats.iterations;
+                total.tree_nodes = r.stats.tree_nodes;
+                total.sampling_time_s += r.stats.sampling_time_s;
+                total.nearest_time_s += r.stats.nearest_time_s;
+                found = Some((*i, *j, r));
+                break;
+            }
+            Err((f, s)) => {
+                failure = f;
+                total.iterations += s.iterations;
+                total.tree_nodes = s.tree_nodes;
+                total.sampling_time_s += s.sampling_time_s;
+                total.nearest_time_s += s.nearest_time_s;
+            }
+        }
+    }
+    let Some((i, j, result)) = found else {
+        let reason = match failure {
+            BiRrtFailure::NodeLimit => "node limit reached",
+            BiRrtFailure::TimeLimit => "time limit reached",
+        };
+        return Err(PlanError::NoPath {
+            step: req.id.clone(),
+            reason,
+            iterations: total.iterations,
+            nodes: total.tree_nodes,
+        });
+    };
+    let planning_done = Instant::now();
+
+    // Smoothing: shortcut, then the B-spline (falls back to the shortcut polyline).
+    let raw_length_m = tip_length(&motion, &result.joint_path);
+    let sc = simplify::shortcut(&mut motion, &result.vertices);
+    let shortcut_length_m = tip_length(&motion, &sc.joint_path);
+    let middle = simplify::smooth(&mut motion, &sc).unwrap_or_else(|| sc.joint_path.clone());
+    let smoothed_length_m = tip_length(&motion, &middle);
+    // Splice P → P′, the middle, Q′ → Q.
+    let mut path: Vec<[f64; MAX_DOF]> = ends[0][i].1.clone();
+    path.extend(middle.iter().skip(1));
+    path.extend(ends[1][j].1.iter().rev().skip(1));
+    let smoothing_time_s = planning_done.elapsed().as_secs_f64();
+
+    // Time parameterisation with the URDF velocity limits and the acceleration limit.
+    let jp: Vec<Vec<f64>> = path.iter().map(|q| q[..dof].to_vec()).collect();
+    let vmax: Vec<f64> = robot.joints.iter().map(|j| j.velocity).collect();
+    let amax = vec![opts.accel_limit; dof];
+    let base = req.base;
+    let tip = |q: &[f64]| robot.swing_pose(base, q).translation.vector;
+    let internal = |e: timing::TimingError| PlanError::Internal {
+        step: req.id.clone(),
+        message: e.to_string(),
+    };
+    let dense = timing::densify(&jp, opts.sample_joint_step, opts.sample_tip_step, &tip)
+        .map_err(internal)?;
+    let times = timing::time_parameterize(&dense, &vmax, &amax).map_err(internal)?;
+    let samples = timing::resample(
+        &dense,
+        &times,
+        opts.sample_joint_step,
+        opts.sample_tip_step,
+        &tip,
+    )
+    .map_err(internal)?;
+    let path_world: Vec<Vector3<f64>> = samples
+        .iter()
+        .map(|(_, q)| (base_frame * robot.swing_pose(base, q)).translation.vector)
+        .collect();
+    let path_length_m: f64 = path_world.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    let tree_edges_world = result
+        .tree_edges
+        .iter()
+        .map(|[a, b]| {
+            [
+                base_frame * nalgebra::Point3::from(*a),
+                base_frame * nalgebra::Point3::from(*b),
+            ]
+        })
+        .map(|[a, b]| [a.coords, b.coords])
+        .collect();
+    let stats = Stats {
+        planning_time_s: t_start.elapsed().as_secs_f64(),
+        iterations: total.iterations,
+        tree_nodes: total.tree_nodes,
+        path_length_m,
+        state_checks: motion.stats.state_checks,
+    };
+    let step = PlanStep {
+        id: req.id.clone(),
+        base_link: base.grasp_link().into(),
+        swing_link: base.other().grasp_link().into(),
+        base_pose: Pose::from_isometry(&base_frame),
+        from_pose: Pose::from_isometry(&world.footholds[req.from].frame),
+        to_pose: Pose::from_isometry(&world.footholds[req.to].frame),
+        joint_names: robot.joints.iter().map(|j| j.name.clone()).collect(),
+        samples: samples.into_iter().map(|(t, q)| Sample { t, q }).collect(),
+        stats,
+    };
+    Ok(StepPlan {
+        step,
+        rrt: total,
+        motion: motion.stats,
+        raw_length_m,
+        shortcut_length_m,
+        smoothed_length_m,
+        smoothing_time_s,
+        path_world,
+        tree_edges_world,
+    })
+}
