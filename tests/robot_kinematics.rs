@@ -8,11 +8,18 @@ use trussclimb::robot::{Robot, RobotKind};
 use trussclimb::world::Gripper;
 
 fn robots() -> Vec<Robot> {
-    vec![Robot::builtin("climbot5d").unwrap(), Robot::builtin("climbot6d").unwrap()]
+    vec![
+        Robot::builtin("climbot5d").unwrap(),
+        Robot::builtin("climbot6d").unwrap(),
+    ]
 }
 
 fn random_q(robot: &Robot, rng: &mut ChaCha8Rng) -> Vec<f64> {
-    robot.joints.iter().map(|j| rng.gen_range(j.lower..j.upper)).collect()
+    robot
+        .joints
+        .iter()
+        .map(|j| rng.gen_range(j.lower..j.upper))
+        .collect()
 }
 
 fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
@@ -57,10 +64,20 @@ fn ik_round_trip_contains_every_sampled_configuration_for_both_bases() {
                 let target = robot.swing_pose(base, &q);
                 let sols = robot.ik_all(base, &target);
                 solutions += sols.len();
-                let max = if robot.kind == RobotKind::Climbot5D { 4 } else { 8 };
+                let max = if robot.kind == RobotKind::Climbot5D {
+                    4
+                } else {
+                    8
+                };
                 assert!(sols.len() <= max, "{} solutions", sols.len());
-                let found = sols.iter().any(|s| s.iter().zip(&q).all(|(a, b)| angle_diff(*a, *b) < 1e-7));
-                assert!(found, "{} base {:?}: q = {q:?} not among {sols:?}", robot.name, base);
+                let found = sols
+                    .iter()
+                    .any(|s| s.iter().zip(&q).all(|(a, b)| angle_diff(*a, *b) < 1e-7));
+                assert!(
+                    found,
+                    "{} base {:?}: q = {q:?} not among {sols:?}",
+                    robot.name, base
+                );
                 for s in &sols {
                     assert!(robot.within_limits(s));
                     let (dp, dr) = pose_error(&robot.swing_pose(base, s), &target);
@@ -138,7 +155,11 @@ fn rerooted_urdf_is_the_same_robot_seen_from_g2() {
             for (i, l) in robot.links.iter().enumerate() {
                 let j = again.link_index(&l.name).unwrap();
                 let (dp, dr) = pose_error(&(orig[i] * offsets[i]), &moved[j]);
-                assert!(dp < 1e-9 && dr < 1e-9, "link {} off by {dp} m {dr} rad", l.name);
+                assert!(
+                    dp < 1e-9 && dr < 1e-9,
+                    "link {} off by {dp} m {dr} rad",
+                    l.name
+                );
             }
         }
     }

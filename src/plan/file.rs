@@ -67,7 +67,10 @@ impl Pose {
     pub fn from_isometry(iso: &Isometry3<f64>) -> Pose {
         let t = iso.translation.vector;
         let q = iso.rotation.coords; // (x, y, z, w)
-        Pose { position: [t.x, t.y, t.z], quaternion_xyzw: [q.x, q.y, q.z, q.w] }
+        Pose {
+            position: [t.x, t.y, t.z],
+            quaternion_xyzw: [q.x, q.y, q.z, q.w],
+        }
     }
 
     /// The pose as an isometry; `None` if a number is not finite or the quaternion is zero.
