@@ -204,6 +204,43 @@ fn an_unreadable_world_is_an_error_on_line_0() {
     );
 }
 
+#[test]
+fn crlf_line_endings_give_the_same_lines() {
+    for &(name, item, _) in CASES {
+        let (path, line) = fixture(name);
+        let text = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace('\n', "\r\n");
+        let dir = fixture_dir();
+        let err = World::from_str(&text, name, &dir).unwrap_err();
+        assert_eq!((err.line, err.item.as_str()), (line, item), "{name}: {err}");
+    }
+}
+
+#[test]
+fn pathological_inputs_are_errors_not_panics() {
+    let deep_arrays = format!("name = {}{}", "[".repeat(10_000), "]".repeat(10_000));
+    let deep_tables = format!("name = {}{}", "{a = ".repeat(10_000), "}".repeat(10_000));
+    let long_key = format!("{} = 1", "k".repeat(100_000));
+    let inputs = [
+        "",
+        "\u{feff}",
+        "\0\0\0",
+        "[poles]\nid = \"A\"",
+        "name = \"x\"\nrobot = \"climbot5d\"\npoles = 3",
+        "name = \"x\"\nrobot = \"climbot5d\"\n[[poles]]\n[[poles.x]]",
+        "name = \"x\"\nrobot = \"\"",
+        "name = \"x\"\nrobot = \".urdf\"",
+        &deep_arrays,
+        &deep_tables,
+        &long_key,
+    ];
+    for text in inputs {
+        assert_well_formed_outcome(text);
+        assert!(World::from_str(text, "fuzz.toml", Path::new(".")).is_err());
+    }
+}
+
 // Enable when `check` lands: the CLI must exit 2 and print file:line on stderr.
 #[test]
 #[ignore]

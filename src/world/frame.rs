@@ -4,16 +4,17 @@ use nalgebra::{Isometry3, Point3, Rotation3, Translation3, Unit, Vector3};
 
 /// Eq. (3): R = Rz(α) Ry(β) Rx(γ) with α = atan2(n_y, n_x), β = −atan2(n_z, √(1 − n_z²)).
 ///
-/// The x-axis of R is `n`. For a vertical `n` (n_x² + n_y² ≤ 1e-18) α = 0 whatever the signs
-/// of the zeros, so that a vertical pole has one frame, not two. The square root's argument is
-/// clamped at 0 because a unit vector may carry |n_z| slightly above 1.
+/// The x-axis of R is `n`. A vertical `n` (n_x² + n_y² ≤ 1e-18) gets the exact vertical frame,
+/// α = 0 and β = ∓π/2, whatever the signs of the zeros, so that a vertical pole has one frame,
+/// not two (x then differs from `n` by at most 1e-9). √(1 − n_z²) is evaluated as
+/// √(n_x² + n_y²), equal for a unit `n` but never negative under the root and exact near the
+/// vertical, where 1 − n_z² rounds to 0 while n_x, n_y do not.
 pub fn grasp_rotation(n: &Unit<Vector3<f64>>, gamma: f64) -> Rotation3<f64> {
-    let alpha = if n.x * n.x + n.y * n.y <= 1e-18 {
-        0.0
+    let (alpha, beta) = if n.x * n.x + n.y * n.y <= 1e-18 {
+        (0.0, -n.z.atan2(0.0))
     } else {
-        n.y.atan2(n.x)
+        (n.y.atan2(n.x), -n.z.atan2(n.x.hypot(n.y)))
     };
-    let beta = -n.z.atan2((1.0 - n.z * n.z).max(0.0).sqrt());
     Rotation3::from_axis_angle(&Vector3::z_axis(), alpha)
         * Rotation3::from_axis_angle(&Vector3::y_axis(), beta)
         * Rotation3::from_axis_angle(&Vector3::x_axis(), gamma)
@@ -107,6 +108,16 @@ mod tests {
         let h = FRAC_1_SQRT_2;
         let r = grasp_rotation(&unit(-0.5, -0.5, -h), 0.0);
         assert_axes(&r, [-0.5, -0.5, -h], [h, -h, 0.0], [-0.5, -0.5, h]);
+    }
+
+    #[test]
+    fn nearly_vertical_frames_keep_x_on_n() {
+        // Just above the vertical threshold, √(1 − n_z²) rounds to 0 while n_x ≠ 0.
+        for e in [1e-8, 3e-9, 1e-7, -2e-8] {
+            let n = unit(e, -e / 3.0, 1.0);
+            let x = grasp_rotation(&n, 0.4) * Vector3::x();
+            assert!((x - n.into_inner()).norm() < 1e-15, "{e}: {x} vs {n:?}");
+        }
     }
 
     #[test]
