@@ -3,6 +3,8 @@
 
 use nalgebra::{Isometry3, Point3, Rotation3, Vector3};
 
+use crate::world::{Pole, PoleShape};
+
 /// Who made the recording and from what (written as MCAP metadata `trussclimb`).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct RecordingMeta {
@@ -27,7 +29,7 @@ pub enum PoleKind {
     Square,
 }
 
-/// One truss pole as the recorder needs it (the integrator maps `world::Pole` to it).
+/// One truss pole as the recorder needs it (`PoleGeom::from(&world::Pole)`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PoleGeom {
     /// Pole id; becomes the scene entity id.
@@ -41,6 +43,22 @@ pub struct PoleGeom {
     pub length: f64,
     /// Diameter or side, metres.
     pub size: f64,
+}
+
+impl From<&Pole> for PoleGeom {
+    fn from(p: &Pole) -> Self {
+        Self {
+            id: p.id.clone(),
+            kind: match p.shape {
+                PoleShape::Cylinder => PoleKind::Cylinder,
+                PoleShape::Square => PoleKind::Square,
+            },
+            p0: p.p0,
+            section: p.section_rotation(),
+            length: p.length,
+            size: p.size,
+        }
+    }
 }
 
 /// A URDF collision shape, in the URDF's own conventions (cylinder axis along z).

@@ -244,4 +244,24 @@ mod tests {
         let s = e.cubes[0].size.as_ref().unwrap();
         assert_eq!((s.x, s.y, s.z), (1.0, 0.05, 0.05));
     }
+    #[test]
+    fn world_square_pole_is_a_cube_along_dir_with_faces_rolled() {
+        let pole = crate::world::Pole {
+            id: "S".into(),
+            shape: crate::world::PoleShape::Square,
+            p0: Point3::new(1.0, 2.0, 0.5),
+            dir: Unit::new_normalize(Vector3::new(0.0, 1.0, 1.0)),
+            length: 1.5,
+            size: 0.06,
+            roll: 0.3,
+            line: 1,
+        };
+        let e = pole_entity(&PoleGeom::from(&pole), Timestamp::new(0, 0));
+        let iso = to_na(e.cubes[0].pose.as_ref().unwrap());
+        assert!((iso.rotation * Vector3::x() - pole.dir.into_inner()).norm() < 1e-12);
+        let face = pole.section_rotation() * Vector3::y();
+        assert!((iso.rotation * Vector3::y() - face).norm() < 1e-12);
+        let mid = pole.point(0.75);
+        assert!((Point3::from(iso.translation.vector) - mid).norm() < 1e-12);
+    }
 }
