@@ -92,10 +92,10 @@ impl EventHandler for EventLog {
         contact_pair: &ContactPair,
         total_force_magnitude: Real,
     ) {
-        if total_force_magnitude > 0.0 {
-            if let Ok(mut v) = self.forces.lock() {
-                v.push((contact_pair.collider1, contact_pair.collider2));
-            }
+        if total_force_magnitude > 0.0
+            && let Ok(mut v) = self.forces.lock()
+        {
+            v.push((contact_pair.collider1, contact_pair.collider2));
         }
     }
 

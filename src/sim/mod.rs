@@ -62,7 +62,7 @@ impl Default for SimConfig {
             clearance_margin: 0.05,
             final_position_tol: 2e-3,
             final_orientation_tol: 1f64.to_radians(),
-            solver_iterations: 4,
+            solver_iterations: 1,
         }
     }
 }

@@ -129,6 +129,8 @@ impl Simulation {
 
         let options = UrdfLoaderOptions {
             make_roots_fixed: true,
+            // A sleeping multibody ignores new motor targets.
+            rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             collider_blueprint: ColliderBuilder::default()
                 .density(0.0)
                 .active_events(ActiveEvents::COLLISION_EVENTS | ActiveEvents::CONTACT_FORCE_EVENTS),
@@ -230,7 +232,7 @@ impl Simulation {
             }
             let urdf_joint = model.urdf.joints.iter().find(|j| &j.name == name);
             let effort = urdf_joint.map(|j| j.limit.effort).unwrap_or(0.0) * cfg.effort_scale;
-            if !(effort > 0.0) {
+            if effort.is_nan() || effort <= 0.0 {
                 return Err(SimError::Model(format!(
                     "joint `{name}` has no effort limit"
                 )));
@@ -401,11 +403,11 @@ impl Simulation {
         mb.forward_kinematics(&pipeline.bodies, true);
         mb.update_rigid_bodies(&mut pipeline.bodies, true);
         for slot in &self.bodies {
-            if let Some(rb) = pipeline.bodies.get_mut(slot.handle) {
-                if rb.is_dynamic() {
-                    rb.set_linvel(Vector::ZERO, true);
-                    rb.set_angvel(AngVector::ZERO, true);
-                }
+            if let Some(rb) = pipeline.bodies.get_mut(slot.handle)
+                && rb.is_dynamic()
+            {
+                rb.set_linvel(Vector::ZERO, true);
+                rb.set_angvel(AngVector::ZERO, true);
             }
         }
         Ok(())
