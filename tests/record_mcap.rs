@@ -583,3 +583,27 @@ fn a_file_that_is_not_mcap_is_a_clear_error() {
     let e = replay_summary(&dir.path().join("missing.mcap")).unwrap_err();
     assert!(matches!(e, RecordError::Io { .. }));
 }
+
+#[test]
+fn tf_due_gives_one_tf_per_10_ms_slot_at_any_physics_step() {
+    let dir = tempfile::tempdir().unwrap();
+    for hz in [60u32, 240, 1000] {
+        let path = dir.path().join(format!("tf{hz}.mcap"));
+        let mut rec = Recorder::create(&path, &RecordingMeta::default()).unwrap();
+        let steps = 2 * hz;
+        for i in 0..=steps {
+            let t = i as f64 / hz as f64;
+            if rec.tf_due(t) {
+                rec.log_tf(t, &[]).unwrap();
+            }
+        }
+        let r = replay_summary(&rec.finish().unwrap()).unwrap();
+        let tf = r.topics.iter().find(|t| t.topic == "/tf").unwrap();
+        // 2 s hold 200 slots of 10 ms, plus t = 2 s itself; slower physics logs every step.
+        assert_eq!(
+            tf.message_count,
+            201.min(steps as u64 + 1),
+            "{hz} Hz physics"
+        );
+    }
+}

@@ -49,6 +49,11 @@ pub fn partial_path(path: &Path) -> PathBuf {
     path.with_file_name(format!("{stem}.partial.mcap"))
 }
 
+/// The [`TF_PERIOD_S`] slot of simulation time `time_s` (1 ns of slack for rounding).
+fn tf_slot(time_s: f64) -> i64 {
+    ((time_s + 1e-9) / TF_PERIOD_S).floor() as i64
+}
+
 /// The recording's channels, all on the recorder's own context.
 struct Channels {
     truss: Channel<SceneUpdate>,
@@ -120,7 +125,7 @@ pub struct Recorder {
     partial: PathBuf,
     last_ns: BTreeMap<&'static str, u64>,
     next_flush_ns: u64,
-    last_tf_s: Option<f64>,
+    last_tf_slot: Option<i64>,
     contacts: u64,
     interrupt: Option<Arc<AtomicBool>>,
 }
@@ -165,7 +170,7 @@ impl Recorder {
             partial,
             last_ns: BTreeMap::new(),
             next_flush_ns: SIM_EPOCH_NS + (FLUSH_PERIOD_S * 1e9) as u64,
-            last_tf_s: None,
+            last_tf_slot: None,
             contacts: 0,
             interrupt: None,
         })
@@ -189,11 +194,11 @@ impl Recorder {
         &self.partial
     }
 
-    /// True when `/tf` (and `/joint_states`) should be logged at `time_s` to keep 100 Hz:
-    /// the first time, or [`TF_PERIOD_S`] (less 1 µs for rounding) after the last `/tf`.
+    /// True when `/tf` (and `/joint_states`) should be logged at `time_s` to keep 100 Hz
+    /// whatever the physics step: when no `/tf` was logged yet in its [`TF_PERIOD_S`] slot
+    /// of simulation time. Called every physics step, it gives one `/tf` per 10 ms.
     pub fn tf_due(&self, time_s: f64) -> bool {
-        self.last_tf_s
-            .is_none_or(|last| time_s >= last + TF_PERIOD_S - 1e-6)
+        self.last_tf_slot.is_none_or(|s| tf_slot(time_s) > s)
     }
 
     /// Checks the interrupt flag and the time, and claims log time `time_s` on `topics`.
@@ -304,7 +309,7 @@ impl Recorder {
         self.channels
             .tf
             .log_with_time(&FrameTransforms { transforms }, ns);
-        self.last_tf_s = Some(time_s);
+        self.last_tf_slot = Some(tf_slot(time_s));
         self.after_log(ns)
     }
 
