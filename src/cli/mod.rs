@@ -5,6 +5,7 @@
 
 mod check;
 mod plan;
+mod verify;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -223,7 +224,14 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             out,
             json,
         } => plan::run(&world, &select, &planner, out.as_deref(), json),
-        Command::Verify { .. } => not_built("verify"),
+        Command::Verify {
+            world,
+            plan,
+            select,
+            planner,
+            record: _,
+            json,
+        } => verify::run(&world, plan.as_deref(), &select, &planner, json),
         Command::Bench { .. } => not_built("bench"),
         Command::Replay { .. } => not_built("replay"),
     }

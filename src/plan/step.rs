@@ -18,6 +18,9 @@ use crate::collision::{Checker, DEFAULT_MARGIN, Hit};
 use crate::robot::{MAX_DOF, Robot};
 use crate::world::{Gripper, World};
 
+/// Fresh Bi-RRT attempts per start/goal branch pair within the time limit.
+const MAX_RESTARTS: usize = 4;
+
 /// Everything that shapes a plan (all defaults are the paper's or DESIGN.md's).
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct PlanOptions {
@@ -285,7 +288,10 @@ pub fn plan_step<R: Rng>(
     let mut total = BiRrtStats::default();
     let mut failure = BiRrtFailure::NodeLimit;
     let mut found = None;
-    for (i, j, _) in &pairs {
+    // A tree pair that hits the node limit is restarted afresh (random restarts keep the
+    // paper's 500-node trees but not its failure rate), cycling through the branch pairs.
+    let attempts = pairs.iter().cycle().take(pairs.len() * MAX_RESTARTS);
+    for (i, j, _) in attempts {
         let mut cfg = opts.rrt;
         cfg.time_limit = opts.rrt.time_limit.saturating_sub(t_start.elapsed());
         if cfg.time_limit.is_zero() {

@@ -1,0 +1,255 @@
+//! `trussclimb verify`: plan (or load `--plan`), execute every step in rapier, cross-check
+//! the planner's collision verdicts with rapier's contacts, judge, and exit 0/1/2.
+
+use std::cell::RefCell;
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use serde_json::json;
+
+use super::plan::{plan_all, plan_file, requests};
+use super::{PlannerArgs, Select, load, print_json};
+use trussclimb::collision::Checker;
+use trussclimb::plan::file::{FORMAT, PlanFile, PlanStep};
+use trussclimb::robot::Robot;
+use trussclimb::sim::verify::{VerifyReport, verify_step};
+use trussclimb::sim::{SimConfig, contacts::Other};
+use trussclimb::world::{Gripper, World};
+
+/// The foothold whose frame is `pose` (within 1e-6 m and 1e-6 rad).
+fn foothold_at(
+    world: &World,
+    pose: &trussclimb::plan::file::Pose,
+    what: &str,
+    step: &str,
+) -> Result<usize> {
+    let iso = pose
+        .to_isometry()
+        .with_context(|| format!("plan step \"{step}\": {what} is not a finite pose"))?;
+    world
+        .footholds
+        .iter()
+        .position(|f| {
+            (f.frame.translation.vector - iso.translation.vector).norm() < 1e-6
+                && f.frame.rotation.angle_to(&iso.rotation) < 1e-6
+        })
+        .with_context(|| {
+            format!(
+                "plan step \"{step}\": {what} is not the frame of any foothold of {}",
+                world.path
+            )
+        })
+}
+
+/// Reads and validates a plan file against the world and robot (bad input: exit 2).
+fn read_plan(path: &Path, robot: &Robot) -> Result<PlanFile> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read plan {}", path.display()))?;
+    let plan: PlanFile = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a valid {FORMAT} plan", path.display()))?;
+    if plan.format != FORMAT {
+        bail!(
+            "{}: format \"{}\" is not {FORMAT}",
+            path.display(),
+            plan.format
+        );
+    }
+    if plan.robot != robot.name {
+        bail!(
+            "{}: plan is for robot \"{}\" but the world uses \"{}\"",
+            path.display(),
+            plan.robot,
+            robot.name
+        );
+    }
+    if plan.steps.is_empty() {
+        bail!("{}: the plan has no steps", path.display());
+    }
+    let names: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
+    for s in &plan.steps {
+        if s.joint_names
+            .iter()
+            .map(String::as_str)
+            .ne(names.iter().copied())
+        {
+            bail!(
+                "{}: step \"{}\": joint_names {:?} are not the robot's {:?}",
+                path.display(),
+                s.id,
+                s.joint_names,
+                names
+            );
+        }
+        if s.samples.is_empty() {
+            bail!("{}: step \"{}\" has no samples", path.display(), s.id);
+        }
+        let mut prev = f64::NEG_INFINITY;
+        for (k, x) in s.samples.iter().enumerate() {
+            if x.q.len() != names.len()
+                || !x.q.iter().all(|v| v.is_finite())
+                || !x.t.is_finite()
+                || x.t <= prev
+            {
+                bail!(
+                    "{}: step \"{}\" sample {k}: needs {} finite joint values and a time after the previous one",
+                    path.display(),
+                    s.id,
+                    names.len()
+                );
+            }
+            prev = x.t;
+        }
+    }
+    Ok(plan)
+}
+
+fn base_of(step: &PlanStep) -> Result<Gripper> {
+    match step.base_link.as_str() {
+        "g1_grasp" => Ok(Gripper::G1),
+        "g2_grasp" => Ok(Gripper::G2),
+        other => bail!(
+            "plan step \"{}\": base_link \"{other}\" is not g1_grasp or g2_grasp",
+            step.id
+        ),
+    }
+}
+
+fn other_name(o: &Other) -> String {
+    match o {
+        Other::Pole(id) => format!("pole {id}"),
+        Other::Link(l) => format!("link {l}"),
+    }
+}
+
+fn print_report(r: &VerifyReport) {
+    println!("step {}: {}", r.step, if r.pass { "PASS" } else { "FAIL" });
+    if r.contacts.is_empty() {
+        println!("  contacts: none");
+    }
+    for c in &r.contacts {
+        println!(
+            "  CONTACT {} vs {}: t = {:.3}..{:.3} s, {} steps, depth {:.1} mm",
+            c.link,
+            other_name(&c.other),
+            c.first_time,
+            c.last_time,
+            c.steps,
+            c.max_depth_m * 1e3
+        );
+    }
+    let t = &r.tracking;
+    println!(
+        "  tracking: max joint error {:.3}°, grasp {:.2} mm / {:.3}°; final {:.2} mm / {:.3}° (pass ≤ 2 mm, ≤ 1°)",
+        t.max_joint_error_rad.to_degrees(),
+        t.max_grasp_position_error_m * 1e3,
+        t.max_grasp_orientation_error_rad.to_degrees(),
+        t.final_position_error_m * 1e3,
+        t.final_orientation_error_rad.to_degrees()
+    );
+    let worst_pole = r
+        .clearance
+        .per_pole
+        .iter()
+        .min_by(|a, b| a.min_m.total_cmp(&b.min_m));
+    println!(
+        "  clearance: min {:.1} mm{}; near misses {} (min gap {})",
+        r.clearance.min_m * 1e3,
+        worst_pole
+            .map(|p| format!(" (closest pole {} at {:.1} mm)", p.name, p.min_m * 1e3))
+            .unwrap_or_default(),
+        r.near_misses.len(),
+        r.near_miss_min_gap_m
+            .map(|g| format!("{:.1} mm", g * 1e3))
+            .unwrap_or("-".into())
+    );
+    let c = &r.cross_check;
+    println!(
+        "  cross-check (planner vs rapier, per step): both free {}, both collision {}, UNSAFE {}, conservative {}",
+        c.both_free, c.both_collision, c.unsafe_steps, c.conservative
+    );
+    println!(
+        "  simulated {:.2} s in {} steps, {:.2} s wall: {:.0}x real time",
+        r.sim_time_s, r.steps, r.wall_time_s, r.realtime_factor
+    );
+}
+
+pub fn run(
+    world: &Option<String>,
+    plan_path: Option<&Path>,
+    select: &Select,
+    args: &PlannerArgs,
+    json_out: bool,
+) -> Result<ExitCode> {
+    let (world, robot) = load(world)?;
+    let opts = args.options()?;
+    let plan = match plan_path {
+        Some(p) => read_plan(p, &robot)?,
+        None => {
+            let reqs = requests(&world, select)?;
+            match plan_all(&world, &robot, &reqs, &opts, args.seed) {
+                Ok(plans) => plan_file(&world, &robot, args.seed, &plans),
+                Err(e) => {
+                    if json_out {
+                        print_json(&json!({"pass": false, "error": e.to_string()}));
+                    }
+                    eprintln!("FAIL: {e}");
+                    return Ok(ExitCode::from(1));
+                }
+            }
+        }
+    };
+    let steps: Vec<&PlanStep> = match (&select.step, plan_path) {
+        (Some(id), Some(_)) => {
+            let s: Vec<_> = plan.steps.iter().filter(|s| &s.id == id).collect();
+            if s.is_empty() {
+                bail!("the plan has no step \"{id}\"");
+            }
+            s
+        }
+        _ => plan.steps.iter().collect(),
+    };
+    let cfg = SimConfig::default();
+    let mut reports = Vec::new();
+    for step in steps {
+        let base = base_of(step)?;
+        let base_fh = foothold_at(&world, &step.base_pose, "base_pose", &step.id)?;
+        let to_fh = foothold_at(&world, &step.to_pose, "to_pose", &step.id)?;
+        let checker = RefCell::new(Checker::new(&robot, &world, base, base_fh, opts.margin));
+        let verdict = |q: &[f64]| checker.borrow_mut().in_collision(&robot, q);
+        let report = verify_step(
+            &robot,
+            &world,
+            step,
+            base,
+            base_fh,
+            to_fh,
+            &verdict,
+            &cfg,
+            &mut |_| {},
+        )
+        .with_context(|| format!("step \"{}\": cannot simulate", step.id))?;
+        if !json_out {
+            print_report(&report);
+        }
+        reports.push(report);
+    }
+    let pass = reports.iter().all(|r| r.pass);
+    if json_out {
+        print_json(
+            &json!({"pass": pass, "world": world.path, "robot": robot.name, "seed": plan.seed, "steps": reports}),
+        );
+    } else {
+        println!(
+            "{}: {} of {} steps pass",
+            if pass { "PASS" } else { "FAIL" },
+            reports.iter().filter(|r| r.pass).count(),
+            reports.len()
+        );
+    }
+    Ok(if pass {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}

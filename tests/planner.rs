@@ -1,0 +1,297 @@
+//! The planner on the shipped paper worlds, checked against independent references: FK for
+//! the footholds, finite differences for the limits, parry's exact distance between the
+//! URDF collision shapes (not the planner's capsules) at 1 mm resolution.
+
+use nalgebra::{Isometry3, Vector3};
+use parry3d_f64::math::{Pose as PPose, Rotation as PRot, Vector as PVec};
+use parry3d_f64::shape::{Ball, Cuboid, Cylinder, Shape as PShape};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use trussclimb::plan::{PlanOptions, SpaceKind, StepPlan, StepRequest, plan_step};
+use trussclimb::robot::Robot;
+use trussclimb::robot::capsule::Shape;
+use trussclimb::world::{PoleShape, World};
+
+fn load(name: &str) -> (World, Robot) {
+    let w = World::load(name).unwrap();
+    let r = match &w.robot {
+        trussclimb::world::RobotSource::Builtin(n) => Robot::builtin(n).unwrap(),
+        trussclimb::world::RobotSource::File(p) => Robot::from_urdf_file(p).unwrap(),
+    };
+    (w, r)
+}
+
+fn requests(w: &World) -> Vec<StepRequest> {
+    w.steps
+        .iter()
+        .map(|s| StepRequest {
+            id: s.id.clone(),
+            base: s.base_gripper,
+            base_foothold: s.base,
+            from: s.from,
+            to: s.to,
+            start_q: None,
+        })
+        .collect()
+}
+
+fn plan(w: &World, r: &Robot, req: &StepRequest, space: SpaceKind, seed: u64) -> Option<StepPlan> {
+    let opts = PlanOptions {
+        space,
+        ..PlanOptions::default()
+    };
+    plan_step(r, w, req, &opts, &mut ChaCha8Rng::seed_from_u64(seed)).ok()
+}
+
+fn to_ppose(iso: &Isometry3<f64>) -> PPose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.coords;
+    PPose::from_parts(
+        PVec::new(t.x, t.y, t.z),
+        PRot::from_xyzw(q.x, q.y, q.z, q.w),
+    )
+}
+
+/// URDF shapes in parry form: (link, shape, pose in link frame). Cylinders: URDF z, parry y.
+fn robot_shapes(r: &Robot) -> Vec<(usize, Box<dyn PShape>, Isometry3<f64>)> {
+    let y_to_z = Isometry3::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
+    let mut out: Vec<(usize, Box<dyn PShape>, Isometry3<f64>)> = Vec::new();
+    for (i, l) in r.links.iter().enumerate() {
+        for (s, o) in &l.shapes {
+            match s {
+                Shape::Box { half } => out.push((
+                    i,
+                    Box::new(Cuboid::new(PVec::new(half.x, half.y, half.z))),
+                    *o,
+                )),
+                Shape::Cylinder { radius, length } => out.push((
+                    i,
+                    Box::new(Cylinder::new(length / 2.0, *radius)),
+                    o * y_to_z,
+                )),
+                Shape::Sphere { radius } => out.push((i, Box::new(Ball::new(*radius)), *o)),
+            }
+        }
+    }
+    out
+}
+
+fn pole_shapes(w: &World) -> Vec<(Box<dyn PShape>, Isometry3<f64>)> {
+    w.poles
+        .iter()
+        .map(|p| {
+            let centre = p.point(p.length / 2.0);
+            // Section frame: x along the pole.
+            let rot = nalgebra::UnitQuaternion::from_rotation_matrix(&p.section_rotation());
+            let pose = Isometry3::from_parts(centre.coords.into(), rot);
+            let s: Box<dyn PShape> = match p.shape {
+                PoleShape::Square => Box::new(Cuboid::new(PVec::new(
+                    p.length / 2.0,
+                    p.size / 2.0,
+                    p.size / 2.0,
+                ))),
+                PoleShape::Cylinder => Box::new(Cylinder::new(p.length / 2.0, p.size / 2.0)),
+            };
+            let pose = match p.shape {
+                // parry's cylinder axis is y: turn y onto the section's x.
+                PoleShape::Cylinder => {
+                    pose * Isometry3::rotation(Vector3::z() * -std::f64::consts::FRAC_PI_2)
+                }
+                PoleShape::Square => pose,
+            };
+            (s, pose)
+        })
+        .collect()
+}
+
+/// Smallest exact distance between robot shapes and poles (the held pole excepted for the
+/// base gripper), in the world, at configuration q.
+fn exact_clearance(
+    r: &Robot,
+    w: &World,
+    req: &StepRequest,
+    shapes: &[(usize, Box<dyn PShape>, Isometry3<f64>)],
+    poles: &[(Box<dyn PShape>, Isometry3<f64>)],
+    q: &[f64],
+) -> f64 {
+    let base_frame = w.footholds[req.base_foothold].frame;
+    let held = w.footholds[req.base_foothold].pole;
+    let base_group = r.links[r.grasp_link(req.base)].group;
+    let poses = r.link_poses(req.base, q);
+    let mut best = f64::INFINITY;
+    for (link, s, o) in shapes {
+        let pose = to_ppose(&(base_frame * poses[*link] * o));
+        for (k, (ps, pp)) in poles.iter().enumerate() {
+            if k == held && r.links[*link].group == base_group {
+                continue;
+            }
+            let d = parry3d_f64::query::distance(&pose, s.as_ref(), &to_ppose(pp), ps.as_ref())
+                .unwrap();
+            best = best.min(d.distance);
+        }
+    }
+    best
+}
+
+fn check_trajectory(w: &World, r: &Robot, req: &StepRequest, p: &StepPlan, exact: bool) {
+    let s = &p.step.samples;
+    assert!(s.len() >= 2);
+    let base_frame = w.footholds[req.base_foothold].frame;
+    for (end, fh, q) in [
+        ("start", req.from, &s[0].q),
+        ("end", req.to, &s[s.len() - 1].q),
+    ] {
+        let got = base_frame * r.swing_pose(req.base, q);
+        let want = w.footholds[fh].frame;
+        let dp = (got.translation.vector - want.translation.vector).norm();
+        let dr = got.rotation.angle_to(&want.rotation);
+        assert!(
+            dp < 1e-6 && dr < 1e-6,
+            "{}: {end} off the foothold by {dp} m, {dr} rad",
+            req.id
+        );
+    }
+    assert_eq!(s[0].t, 0.0);
+    let amax = 120f64.to_radians();
+    let mut prev_v: Option<(Vec<f64>, f64)> = None;
+    for win in s.windows(2) {
+        let dt = win[1].t - win[0].t;
+        assert!(dt > 0.0, "time not increasing");
+        assert!(r.within_limits(&win[1].q));
+        let v: Vec<f64> = win[0]
+            .q
+            .iter()
+            .zip(&win[1].q)
+            .map(|(a, b)| (b - a) / dt)
+            .collect();
+        for (vi, j) in v.iter().zip(&r.joints) {
+            assert!(
+                vi.abs() <= j.velocity * (1.0 + 1e-6),
+                "{}: joint {} at {vi} rad/s",
+                req.id,
+                j.name
+            );
+        }
+        let step_max = win[0]
+            .q
+            .iter()
+            .zip(&win[1].q)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            step_max <= 1f64.to_radians() + 1e-9,
+            "joint step {step_max}"
+        );
+        let tip = |q: &[f64]| r.swing_pose(req.base, q).translation.vector;
+        assert!((tip(&win[0].q) - tip(&win[1].q)).norm() <= 0.010 + 1e-9);
+        if let Some((pv, pdt)) = &prev_v {
+            for (a, b) in pv.iter().zip(&v) {
+                let acc = (b - a) / (0.5 * (pdt + dt));
+                assert!(acc.abs() <= amax * 1.01, "{}: acceleration {acc}", req.id);
+            }
+        }
+        prev_v = Some((v, dt));
+    }
+    if exact {
+        let shapes = robot_shapes(r);
+        let poles = pole_shapes(w);
+        for win in s.windows(2) {
+            let sweep = win[0]
+                .q
+                .iter()
+                .zip(&win[1].q)
+                .map(|(a, b)| (a - b).abs())
+                .sum::<f64>()
+                * 1.3;
+            let n = (sweep / 0.001).ceil().max(1.0) as usize;
+            for k in 0..n {
+                let f = k as f64 / n as f64;
+                let q: Vec<f64> = win[0]
+                    .q
+                    .iter()
+                    .zip(&win[1].q)
+                    .map(|(a, b)| a + (b - a) * f)
+                    .collect();
+                let d = exact_clearance(r, w, req, &shapes, &poles, &q);
+                assert!(
+                    d > 0.0,
+                    "{}: URDF shapes touch a pole (distance {d}) at t = {}",
+                    req.id,
+                    win[0].t
+                );
+            }
+        }
+    }
+}
+
+fn planner_on(world: &str, space: SpaceKind) {
+    let (w, r) = load(world);
+    let reqs = requests(&w);
+    let seeds = 200;
+    for req in &reqs {
+        let mut ok = 0;
+        let (mut raw, mut smooth) = (0.0, 0.0);
+        for seed in 0..seeds {
+            let Some(p) = plan(&w, &r, req, space, seed) else {
+                continue;
+            };
+            ok += 1;
+            raw += p.raw_length_m;
+            smooth += p.smoothed_length_m;
+            assert!(
+                p.smoothed_length_m <= p.shortcut_length_m * 1.05 + 1e-9,
+                "{}: smoothed {} vs shortcut {}",
+                req.id,
+                p.smoothed_length_m,
+                p.shortcut_length_m
+            );
+            check_trajectory(&w, &r, req, &p, seed < 5);
+        }
+        println!(
+            "{world} {:?} {}: {ok}/{seeds} planned, mean raw {:.3} m, smoothed {:.3} m",
+            space,
+            req.id,
+            raw / ok as f64,
+            smooth / ok as f64
+        );
+        assert!(
+            ok as f64 >= 0.99 * seeds as f64,
+            "{world} {}: only {ok}/{seeds} planned",
+            req.id
+        );
+        assert!(
+            smooth <= raw,
+            "{}: smoothing made the path longer on average",
+            req.id
+        );
+    }
+}
+
+#[test]
+fn paper_5d_task_space_plans_99_percent_exact_ends_within_limits_and_free_by_parry() {
+    planner_on("paper-5d", SpaceKind::Task);
+}
+
+#[test]
+fn paper_6d_task_space_plans_99_percent_exact_ends_within_limits_and_free_by_parry() {
+    planner_on("paper-6d", SpaceKind::Task);
+}
+
+#[test]
+fn paper_5d_joint_space_plans_99_percent_exact_ends_within_limits_and_free_by_parry() {
+    planner_on("paper-5d", SpaceKind::Joint);
+}
+
+#[test]
+fn paper_6d_joint_space_plans_99_percent_exact_ends_within_limits_and_free_by_parry() {
+    planner_on("paper-6d", SpaceKind::Joint);
+}
+
+#[test]
+fn same_seed_gives_the_same_plan_bit_for_bit() {
+    let (w, r) = load("paper-5d");
+    let req = &requests(&w)[0];
+    let a = plan(&w, &r, req, SpaceKind::Task, 3).unwrap();
+    let b = plan(&w, &r, req, SpaceKind::Task, 3).unwrap();
+    assert_eq!(a.step.samples, b.step.samples);
+}
