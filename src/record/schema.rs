@@ -121,7 +121,7 @@ pub const VERDICT_SCHEMA: &str = r#"{
 }"#;
 
 /// Foxglove's JSON time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct Time {
     pub sec: u32,
     pub nsec: u32,
@@ -134,11 +134,6 @@ impl Time {
             sec: (ns / 1_000_000_000) as u32,
             nsec: (ns % 1_000_000_000) as u32,
         }
-    }
-
-    /// Back to ns since the Unix epoch.
-    pub fn ns(self) -> u64 {
-        self.sec as u64 * 1_000_000_000 + self.nsec as u64
     }
 }
 
