@@ -26,7 +26,7 @@ pub fn sample_position<R: Rng + ?Sized>(
     r_max: f64,
     l1: f64,
 ) -> Option<Vector3<f64>> {
-    if !r_max.is_finite() || !(r_max > r_min.max(0.0)) || r_min.is_nan() {
+    if !r_max.is_finite() || r_min.is_nan() || r_max <= r_min.max(0.0) {
         return None;
     }
     let (r_min2, r_max2) = (r_min * r_min.abs(), r_max * r_max);

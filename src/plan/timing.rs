@@ -1,0 +1,695 @@
+//! Time parameterisation of a joint path under per-joint velocity and acceleration limits
+//! (the paper's future work), and resampling to the plan file's resolution (DESIGN.md, "Plan
+//! file": at most 1° per joint and 10 mm of the tip between two samples).
+//!
+//! The discrete model, which is also how the limits are checked: waypoints `q_0 … q_N` at
+//! times `t_0 … t_N`; segment velocity `v_i = (q_{i+1} − q_i)/(t_{i+1} − t_i)`; acceleration at
+//! waypoint `i` the change of segment velocity over the time between segment midpoints,
+//! `a_i = (v_i − v_{i−1}) / ((Δt_{i−1} + Δt_i)/2)`, with rest before the start and after the
+//! end (`a_0 = v_0/(Δt_0/2)`, `a_N = −v_{N−1}/(Δt_{N−1}/2)`). It is exactly the piecewise
+//! constant acceleration of the velocity profile that is linear between segment midpoints.
+
+use nalgebra::Vector3;
+
+/// Errors of [`time_parameterize`], [`densify`] and [`resample`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TimingError {
+    #[error("waypoint {index} has {got} joints, expected {expected}")]
+    WaypointSize {
+        index: usize,
+        got: usize,
+        expected: usize,
+    },
+    #[error("waypoint {0} is not finite")]
+    NonFiniteWaypoint(usize),
+    #[error("{got} {what} limits for {expected} joints")]
+    LimitCount {
+        what: &'static str,
+        got: usize,
+        expected: usize,
+    },
+    #[error("the {what} limit of joint {joint} is not positive and finite")]
+    BadLimit { what: &'static str, joint: usize },
+    #[error("{got} time stamps for {expected} waypoints")]
+    TimeCount { got: usize, expected: usize },
+    #[error("time stamp {0} is not finite, decreases, or does not leave time to move")]
+    BadTime(usize),
+    #[error("the step bounds must be positive and finite")]
+    BadStep,
+    #[error("the tip moves discontinuously between waypoints {0} and {next}", next = .0 + 1)]
+    TipUnresolved(usize),
+    #[error("no feasible rate at segment {0} (numerical breakdown)")]
+    Numerical(usize),
+}
+
+/// Safety margin on the limits, so rounding in the root finding never lands above them.
+const LIMIT_MARGIN: f64 = 1e-8;
+/// Relative slack of the feasibility test (far below `LIMIT_MARGIN`).
+const TEST_SLACK: f64 = 1e-11;
+/// Adjacent segments' mean speeds `|Δq_i|/Δt_i` stay within this factor of each other.
+/// Without it the discrete model would let one very slow segment absorb any deceleration
+/// (its long duration dilutes the finite difference); consistent profiles need at most
+/// `1 + √2` (rest-to-rest with full acceleration over equal segments).
+const MAX_SPEED_RATIO: f64 = 3.0;
+
+/// Time stamps for `path` (one per waypoint, from 0), as fast as the discrete model (module
+/// docs) allows under `|v| ≤ vmax`, `|a| ≤ amax` per joint, at rest at both ends, with
+/// adjacent segments' mean speeds within a factor 3 (`MAX_SPEED_RATIO`). For a dense path
+/// this approximates the time-optimal parameterisation of the path.
+///
+/// Method: the discretised phase plane of the classic time-optimal path parameterisation, with
+/// the rate `x_i = 1/Δt_i` of each segment as the path velocity. Its velocity-limit curve is
+/// `x_i ≤ min_j vmax_j/|Δq_ij|`. A backward pass computes the largest rate `K_i` from which the
+/// rest of the path can still decelerate to rest within the limits (maximal deceleration);
+/// a forward pass then takes at each segment the largest rate that its acceleration from the
+/// previous segment allows, capped by `K_i` (maximal acceleration), as in TOPP-RA. The
+/// acceleration between rates `y` and `x` is `a = 2 x y (d x − e y)/(x + y)`, homogeneous of
+/// degree 3 (scaling both rates by λ scales it by λ³), so the controllable rates form
+/// intervals `[0, K_i]` (the speed-ratio bound is scale-free too) and the forward pass never
+/// gets stuck: the limits always hold. Each
+/// segment's rate is then locally maximal (no single segment can be sped up alone).
+///
+/// Repeated waypoints (zero-length segments) share the time stamp of their predecessor; a
+/// single waypoint gets `[0.0]`, an empty path no stamps.
+pub fn time_parameterize(
+    path: &[Vec<f64>],
+    vmax: &[f64],
+    amax: &[f64],
+) -> Result<Vec<f64>, TimingError> {
+    let Some(first) = path.first() else {
+        return Ok(Vec::new());
+    };
+    let dof = first.len();
+    validate_path(path, dof)?;
+    validate_limits("velocity", vmax, dof)?;
+    validate_limits("acceleration", amax, dof)?;
+    let amax: Vec<f64> = amax.iter().map(|a| a * (1.0 - LIMIT_MARGIN)).collect();
+
+    // The moving segments: (index of their first waypoint, Δq).
+    let segments: Vec<(usize, Vec<f64>)> = path
+        .windows(2)
+        .enumerate()
+        .filter(|(_, w)| w[0] != w[1])
+        .map(|(i, w)| (i, w[1].iter().zip(&w[0]).map(|(b, a)| b - a).collect()))
+        .collect();
+    let mut times = vec![0.0; path.len()];
+    if segments.is_empty() {
+        return Ok(times);
+    }
+    let m = segments.len();
+
+    // Velocity-limit curve and the rest-to-rest caps of the first and last segments.
+    let cap = |d: &[f64], limit: &dyn Fn(usize, f64) -> f64| {
+        d.iter()
+            .enumerate()
+            .filter(|(_, dj)| **dj != 0.0)
+            .map(|(j, dj)| limit(j, dj.abs()))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let velocity_cap: Vec<f64> = segments
+        .iter()
+        .map(|(_, d)| cap(d, &|j, dj| vmax[j] * (1.0 - LIMIT_MARGIN) / dj))
+        .collect();
+    let rest_cap = |d: &[f64]| cap(d, &|j, dj| (amax[j] / (2.0 * dj)).sqrt());
+
+    let lengths: Vec<f64> = segments
+        .iter()
+        .map(|(_, d)| d.iter().map(|v| v * v).sum::<f64>().sqrt())
+        .collect();
+    let pair = |i: usize| Pair {
+        e: &segments[i - 1].1,
+        d: &segments[i].1,
+        amax: &amax,
+        length_ratio: lengths[i - 1] / lengths[i],
+    };
+    let mut roots = Vec::with_capacity(4 * dof + 1);
+
+    // Backward pass: controllable rates K_i.
+    let mut k = velocity_cap.clone();
+    k[m - 1] = k[m - 1].min(rest_cap(&segments[m - 1].1));
+    for i in (1..m).rev() {
+        k[i - 1] = pair(i).largest_controllable(k[i], k[i - 1], &mut roots);
+    }
+    k[0] = k[0].min(rest_cap(&segments[0].1));
+
+    // Forward pass: the largest admissible rate at each segment.
+    let mut x = vec![0.0; m];
+    x[0] = k[0];
+    for i in 1..m {
+        x[i] = pair(i)
+            .largest_rate(x[i - 1], k[i], &mut roots)
+            .ok_or(TimingError::Numerical(i))?;
+    }
+
+    let mut next = segments.iter().zip(&x).peekable();
+    for i in 0..path.len() - 1 {
+        let dt = match next.peek() {
+            Some(((start, _), rate)) if *start == i => {
+                let dt = 1.0 / **rate;
+                next.next();
+                dt
+            }
+            _ => 0.0,
+        };
+        times[i + 1] = times[i] + dt;
+    }
+    Ok(times)
+}
+
+/// The acceleration constraint at the waypoint between a segment `Δq = e` (rate `y`) and the
+/// next `Δq = d` (rate `x`): per joint `|2 x y (d x − e y)| ≤ a (x + y)`, and the mean
+/// speeds `x |d|`, `y |e|` within `MAX_SPEED_RATIO` of each other.
+struct Pair<'a> {
+    e: &'a [f64],
+    d: &'a [f64],
+    amax: &'a [f64],
+    /// `|e| / |d|`.
+    length_ratio: f64,
+}
+
+impl Pair<'_> {
+    fn admissible(&self, y: f64, x: f64) -> bool {
+        self.e.iter().zip(self.d).zip(self.amax).all(|((e, d), a)| {
+            (2.0 * x * y * (d * x - e * y)).abs() <= a * (x + y) * (1.0 + TEST_SLACK)
+        })
+    }
+
+    /// The largest `x ∈ (0, x_cap]` admissible after `y`: an end of the speed-ratio interval or
+    /// a root of one joint's `2yd x² − (2ey² ± a) x ∓ a y = 0` (the boundaries `±amax_j`).
+    fn largest_rate(&self, y: f64, x_cap: f64, roots: &mut Vec<f64>) -> Option<f64> {
+        let x_lo = y * self.length_ratio / MAX_SPEED_RATIO;
+        let x_hi = x_cap.min(y * self.length_ratio * MAX_SPEED_RATIO);
+        if x_lo > x_hi {
+            return None;
+        }
+        roots.clear();
+        roots.extend([x_lo, x_hi]);
+        for ((e, d), a) in self.e.iter().zip(self.d).zip(self.amax) {
+            for sign in [1.0, -1.0] {
+                let (qa, qb, qc) = (2.0 * y * d, -(2.0 * e * y * y + sign * a), -sign * a * y);
+                push_roots(qa, qb, qc, roots);
+            }
+        }
+        roots.retain(|r| *r > 0.0 && (x_lo..=x_hi).contains(r));
+        roots.sort_by(|a, b| b.total_cmp(a));
+        roots.iter().copied().find(|&x| self.admissible(y, x))
+    }
+
+    /// The largest `y ≤ y_cap` from which some `x ≤ x_cap` is admissible. The admissible `y`
+    /// form an interval `[0, ·]` (if `(y, x)` is admissible so is `(λy, λx)`, λ < 1), found by
+    /// bisection.
+    fn largest_controllable(&self, x_cap: f64, y_cap: f64, roots: &mut Vec<f64>) -> f64 {
+        let mut ok = |y: f64| self.largest_rate(y, x_cap, roots).is_some();
+        if ok(y_cap) {
+            return y_cap;
+        }
+        let (mut lo, mut hi) = (0.0, y_cap);
+        while hi - lo > 1e-13 * hi {
+            let mid = 0.5 * (lo + hi);
+            if ok(mid) { lo = mid } else { hi = mid }
+        }
+        lo
+    }
+}
+
+/// Pushes the real roots of `a x² + b x + c` (numerically stable form).
+fn push_roots(a: f64, b: f64, c: f64, roots: &mut Vec<f64>) {
+    if a == 0.0 {
+        if b != 0.0 {
+            roots.push(-c / b);
+        }
+        return;
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return;
+    }
+    let q = -0.5 * (b + disc.sqrt().copysign(b));
+    roots.push(q / a);
+    if q != 0.0 {
+        roots.push(c / q);
+    }
+}
+
+fn validate_path(path: &[Vec<f64>], dof: usize) -> Result<(), TimingError> {
+    for (index, q) in path.iter().enumerate() {
+        if q.len() != dof {
+            return Err(TimingError::WaypointSize {
+                index,
+                got: q.len(),
+                expected: dof,
+            });
+        }
+        if !q.iter().all(|v| v.is_finite()) {
+            return Err(TimingError::NonFiniteWaypoint(index));
+        }
+    }
+    Ok(())
+}
+
+fn validate_limits(what: &'static str, limits: &[f64], dof: usize) -> Result<(), TimingError> {
+    if limits.len() != dof {
+        return Err(TimingError::LimitCount {
+            what,
+            got: limits.len(),
+            expected: dof,
+        });
+    }
+    match limits.iter().position(|l| !(l.is_finite() && *l > 0.0)) {
+        Some(joint) => Err(TimingError::BadLimit { what, joint }),
+        None => Ok(()),
+    }
+}
+
+/// The path with waypoints inserted on its straight joint-space segments so that between two
+/// consecutive waypoints no joint moves more than `max_joint_step` (rad) and `tip(q)` moves at
+/// most `max_tip_step` (m). Original waypoints are kept exactly. Use it before
+/// [`time_parameterize`], so that [`resample`] has nothing left to insert and the limits hold
+/// on the final samples (inserting samples later splits segments at constant velocity, which
+/// keeps the velocity limit but sharpens the acceleration at the original waypoints).
+pub fn densify(
+    path: &[Vec<f64>],
+    max_joint_step: f64,
+    max_tip_step: f64,
+    tip: &dyn Fn(&[f64]) -> Vector3<f64>,
+) -> Result<Vec<Vec<f64>>, TimingError> {
+    let Some(first) = path.first() else {
+        return Ok(Vec::new());
+    };
+    validate_path(path, first.len())?;
+    validate_steps(max_joint_step, max_tip_step)?;
+    let mut out = vec![first.clone()];
+    for (i, w) in path.windows(2).enumerate() {
+        for (_, q) in subdivide(i, &w[0], &w[1], max_joint_step, max_tip_step, tip)? {
+            out.push(q);
+        }
+    }
+    Ok(out)
+}
+
+/// Samples `(t, q)` of the timed path (`times` from [`time_parameterize`]) with `t` strictly
+/// increasing from 0, such that between consecutive samples no joint moves more than
+/// `max_joint_step` (rad; the plan file's 1° = 0.01745) and `tip(q)` at most `max_tip_step`
+/// (m; 0.010). Segments are subdivided linearly in joint space and in time (constant
+/// velocity). The first and last waypoints are kept exactly; repeated waypoints are merged.
+pub fn resample(
+    path: &[Vec<f64>],
+    times: &[f64],
+    max_joint_step: f64,
+    max_tip_step: f64,
+    tip: &dyn Fn(&[f64]) -> Vector3<f64>,
+) -> Result<Vec<(f64, Vec<f64>)>, TimingError> {
+    let Some(first) = path.first() else {
+        return Ok(Vec::new());
+    };
+    validate_path(path, first.len())?;
+    validate_steps(max_joint_step, max_tip_step)?;
+    if times.len() != path.len() {
+        return Err(TimingError::TimeCount {
+            got: times.len(),
+            expected: path.len(),
+        });
+    }
+    if let Some(i) = times.iter().position(|t| !t.is_finite()) {
+        return Err(TimingError::BadTime(i));
+    }
+    let t0 = times[0];
+    let mut out = vec![(0.0, first.clone())];
+    for (i, w) in path.windows(2).enumerate() {
+        let dt = times[i + 1] - times[i];
+        if w[0] == w[1] && dt >= 0.0 {
+            continue;
+        }
+        if dt <= 0.0 {
+            return Err(TimingError::BadTime(i + 1));
+        }
+        for (s, q) in subdivide(i, &w[0], &w[1], max_joint_step, max_tip_step, tip)? {
+            let t = if s == 1.0 {
+                times[i + 1] - t0
+            } else {
+                times[i] - t0 + s * dt
+            };
+            if t <= out.last().map_or(f64::NEG_INFINITY, |(t, _)| *t) {
+                return Err(TimingError::BadTime(i + 1));
+            }
+            out.push((t, q));
+        }
+    }
+    Ok(out)
+}
+
+/// Deepest bisection of a sub-interval before the tip is declared discontinuous.
+const MAX_BISECTIONS: u32 = 40;
+
+/// The fractions `s ∈ (0, 1]` and points `a + s (b − a)` (exactly `b` at `s = 1`) subdividing
+/// segment `index` from `a` to `b`: uniformly to the joint step and the tip chord, then by
+/// bisection wherever the tip, being nonlinear in `q`, still moves too far.
+fn subdivide(
+    index: usize,
+    a: &[f64],
+    b: &[f64],
+    max_joint_step: f64,
+    max_tip_step: f64,
+    tip: &dyn Fn(&[f64]) -> Vector3<f64>,
+) -> Result<Vec<(f64, Vec<f64>)>, TimingError> {
+    let at = |s: f64| -> Vec<f64> {
+        if s == 1.0 {
+            b.to_vec()
+        } else {
+            a.iter().zip(b).map(|(a, b)| a + s * (b - a)).collect()
+        }
+    };
+    let joint = a
+        .iter()
+        .zip(b)
+        .map(|(a, b)| (b - a).abs())
+        .fold(0.0, f64::max);
+    let (tip_a, tip_b) = (tip(a), tip(b));
+    let chord = (tip_b - tip_a).norm();
+    let n = (joint / max_joint_step * (1.0 + 1e-12))
+        .max(chord / max_tip_step * (1.0 + 1e-12))
+        .ceil()
+        .clamp(1.0, 1e9) as u64;
+    let mut out = Vec::with_capacity(n as usize);
+    let (mut s0, mut p0) = (0.0, tip_a);
+    for k in 1..=n {
+        let s1 = if k == n { 1.0 } else { k as f64 / n as f64 };
+        // Depth-first bisection of (s0, s1): a stack of pending right ends.
+        let mut pending = vec![(s1, at(s1), 0u32)];
+        while let Some((s, q, depth)) = pending.pop() {
+            let p = if s == 1.0 { tip_b } else { tip(&q) };
+            if (p - p0).norm() <= max_tip_step {
+                out.push((s, q));
+                (s0, p0) = (s, p);
+                continue;
+            }
+            if depth >= MAX_BISECTIONS {
+                return Err(TimingError::TipUnresolved(index));
+            }
+            let mid = 0.5 * (s0 + s);
+            pending.push((s, q, depth + 1));
+            pending.push((mid, at(mid), depth + 1));
+        }
+    }
+    Ok(out)
+}
+
+fn validate_steps(max_joint_step: f64, max_tip_step: f64) -> Result<(), TimingError> {
+    let ok = |s: f64| s.is_finite() && s > 0.0;
+    if ok(max_joint_step) && ok(max_tip_step) {
+        Ok(())
+    } else {
+        Err(TimingError::BadStep)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Worst ratios |v|/vmax and |a|/amax of the timed path in the discrete model (module
+    /// docs), recomputed independently from the output (repeated waypoints must share their
+    /// time), and the worst ratio of adjacent mean speeds over `MAX_SPEED_RATIO`.
+    fn worst(path: &[Vec<f64>], times: &[f64], vmax: &[f64], amax: &[f64]) -> (f64, f64, f64) {
+        let mut points: Vec<(f64, &Vec<f64>)> = vec![(times[0], &path[0])];
+        for (q, t) in path.iter().zip(times).skip(1) {
+            if q == points.last().unwrap().1 {
+                assert_eq!(
+                    *t,
+                    points.last().unwrap().0,
+                    "a repeated waypoint took time"
+                );
+            } else {
+                points.push((*t, q));
+            }
+        }
+        let dof = vmax.len();
+        let vel: Vec<(f64, Vec<f64>)> = points
+            .windows(2)
+            .map(|w| {
+                let dt = w[1].0 - w[0].0;
+                assert!(dt > 0.0);
+                (dt, (0..dof).map(|j| (w[1].1[j] - w[0].1[j]) / dt).collect())
+            })
+            .collect();
+        let speed = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let speed_ratio = vel
+            .windows(2)
+            .map(|w| {
+                let (a, b) = (speed(&w[0].1), speed(&w[1].1));
+                a.max(b) / a.min(b) / MAX_SPEED_RATIO
+            })
+            .fold(0.0, f64::max);
+        let (mut v_ratio, mut a_ratio): (f64, f64) = (0.0, 0.0);
+        let zero = (0.0, vec![0.0; dof]);
+        for i in 0..=vel.len() {
+            let before = if i == 0 { &zero } else { &vel[i - 1] };
+            let after = vel.get(i).unwrap_or(&zero);
+            let span = (before.0 + after.0) / 2.0;
+            for j in 0..dof {
+                a_ratio = a_ratio.max((after.1[j] - before.1[j]).abs() / span / amax[j]);
+                v_ratio = v_ratio.max(after.1[j].abs() / vmax[j]);
+            }
+        }
+        (v_ratio, a_ratio, speed_ratio)
+    }
+
+    fn worst_ratios(path: &[Vec<f64>], times: &[f64], vmax: &[f64], amax: &[f64]) -> (f64, f64) {
+        let (v, a, _) = worst(path, times, vmax, amax);
+        (v, a)
+    }
+
+    fn random_path(rng: &mut ChaCha8Rng, kind: usize, dof: usize) -> Vec<Vec<f64>> {
+        let n = rng.gen_range(2..400);
+        let freq: Vec<f64> = (0..dof).map(|_| rng.gen_range(0.5..4.0)).collect();
+        let mut q = vec![0.0; dof];
+        (0..n)
+            .map(|i| {
+                let s = i as f64 / n as f64;
+                match kind {
+                    // Smooth.
+                    0 => (0..dof).map(|j| (freq[j] * s * 6.0).sin() * 1.5).collect(),
+                    // Jerky random walk with repeated waypoints.
+                    1 => {
+                        if rng.gen_bool(0.8) {
+                            for v in q.iter_mut() {
+                                *v += rng.gen_range(-0.05..0.05);
+                            }
+                        }
+                        q.clone()
+                    }
+                    // Back and forth between two configurations.
+                    _ => (0..dof)
+                        .map(|j| if i % 2 == 0 { 0.0 } else { freq[j] * 0.1 })
+                        .collect(),
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn timed_random_paths_never_exceed_the_limits() {
+        let mut rng = ChaCha8Rng::seed_from_u64(31);
+        for case in 0..300 {
+            let dof = rng.gen_range(1..7);
+            let path = random_path(&mut rng, case % 3, dof);
+            let vmax: Vec<f64> = (0..dof).map(|_| rng.gen_range(0.2..3.0)).collect();
+            let amax: Vec<f64> = (0..dof).map(|_| rng.gen_range(0.2..5.0)).collect();
+            let times = time_parameterize(&path, &vmax, &amax).unwrap();
+            assert_eq!(times.len(), path.len());
+            assert_eq!(times[0], 0.0);
+            assert!(times.windows(2).all(|w| w[1] >= w[0]));
+            let (v, a) = worst_ratios(&path, &times, &vmax, &amax);
+            assert!(
+                v <= 1.0 + 1e-6 && a <= 1.0 + 1e-6,
+                "case {case}: v {v}, a {a}"
+            );
+        }
+    }
+
+    /// Along a straight line the optimum is the trapezoid (or triangle) profile:
+    /// `T = D/v + v/a` if `D ≥ v²/a`, else `T = 2√(D/a)`.
+    #[test]
+    fn straight_lines_take_the_analytic_bang_bang_time() {
+        for (distance, v, a) in [(2.0, 1.0, 2.0), (0.2, 1.0, 2.0), (3.0, 0.5, 0.3)] {
+            let n = 2000;
+            let path: Vec<Vec<f64>> = (0..=n)
+                .map(|i| {
+                    vec![
+                        distance * i as f64 / n as f64,
+                        -0.5 * distance * i as f64 / n as f64,
+                    ]
+                })
+                .collect();
+            // The second joint moves half as far with the same limits: joint 0 decides.
+            let times = time_parameterize(&path, &[v, v], &[a, a]).unwrap();
+            let exact = if distance >= v * v / a {
+                distance / v + v / a
+            } else {
+                2.0 * (distance / a).sqrt()
+            };
+            let total = *times.last().unwrap();
+            assert!((total - exact).abs() < 0.005 * exact, "{total} vs {exact}");
+            assert!(total >= exact * (1.0 - 1e-3), "faster than the optimum");
+        }
+    }
+
+    /// No segment can be sped up on its own: multiplying any one rate by 1 + 1e-4 breaks a
+    /// limit or the speed-ratio bound (the greedy leaves no slack anywhere).
+    #[test]
+    fn every_segment_rate_is_locally_maximal() {
+        let mut rng = ChaCha8Rng::seed_from_u64(32);
+        for case in 0..30 {
+            let dof = rng.gen_range(1..5);
+            let path = random_path(&mut rng, case % 2, dof);
+            let vmax: Vec<f64> = (0..dof).map(|_| rng.gen_range(0.2..3.0)).collect();
+            let amax: Vec<f64> = (0..dof).map(|_| rng.gen_range(0.2..5.0)).collect();
+            let times = time_parameterize(&path, &vmax, &amax).unwrap();
+            for i in 0..path.len() - 1 {
+                let dt = times[i + 1] - times[i];
+                if dt == 0.0 {
+                    continue;
+                }
+                let mut faster = times.clone();
+                for t in &mut faster[i + 1..] {
+                    *t -= dt * (1.0 - 1.0 / (1.0 + 1e-4));
+                }
+                let (v, a, r) = worst(&path, &faster, &vmax, &amax);
+                assert!(
+                    v > 1.0 || a > 1.0 || r > 1.0,
+                    "case {case}: segment {i} can be faster"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn single_repeated_and_invalid_waypoints_are_handled() {
+        let (v, a) = ([1.0, 1.0], [2.0, 2.0]);
+        assert_eq!(time_parameterize(&[], &v, &a).unwrap(), Vec::<f64>::new());
+        assert_eq!(
+            time_parameterize(&[vec![0.3, 0.1]], &v, &a).unwrap(),
+            vec![0.0]
+        );
+        let same = vec![vec![0.3, 0.1]; 4];
+        assert_eq!(time_parameterize(&same, &v, &a).unwrap(), vec![0.0; 4]);
+        let p = |x: f64| vec![x, -x];
+        let path = [p(0.0), p(0.0), p(0.1), p(0.1), p(0.1), p(0.3), p(0.3)];
+        let times = time_parameterize(&path, &v, &a).unwrap();
+        assert_eq!(
+            (times[0], times[1], times[3], times[4]),
+            (0.0, 0.0, times[2], times[2])
+        );
+        assert_eq!(times[5], times[6]);
+        let (vr, ar) = worst_ratios(&path, &times, &v, &a);
+        assert!(vr <= 1.0 + 1e-6 && ar <= 1.0 + 1e-6);
+        assert!(time_parameterize(&[p(0.0), vec![1.0]], &v, &a).is_err());
+        assert!(time_parameterize(&[p(0.0), p(f64::NAN)], &v, &a).is_err());
+        assert!(time_parameterize(&[p(0.0), p(1.0)], &[1.0], &a).is_err());
+        assert!(time_parameterize(&[p(0.0), p(1.0)], &v, &[2.0, 0.0]).is_err());
+    }
+
+    /// Planar 3-link arm (link lengths 0.3, 0.3, 0.25): the tip is nonlinear in q.
+    fn planar_tip(q: &[f64]) -> Vector3<f64> {
+        let mut angle = 0.0;
+        let mut p = Vector3::zeros();
+        for (qi, l) in q.iter().zip([0.3, 0.3, 0.25]) {
+            angle += qi;
+            p += Vector3::new(angle.cos(), angle.sin(), 0.0) * l;
+        }
+        p
+    }
+
+    const JOINT_STEP: f64 = 0.01745;
+    const TIP_STEP: f64 = 0.010;
+
+    fn assert_resolution(samples: &[(f64, Vec<f64>)]) {
+        for w in samples.windows(2) {
+            assert!(w[1].0 > w[0].0, "times strictly increase");
+            let joint = w[0]
+                .1
+                .iter()
+                .zip(&w[1].1)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(joint <= JOINT_STEP * (1.0 + 1e-12), "joint step {joint}");
+            let tip = (planar_tip(&w[1].1) - planar_tip(&w[0].1)).norm();
+            assert!(tip <= TIP_STEP, "tip step {tip}");
+        }
+    }
+
+    #[test]
+    fn resampled_paths_respect_the_resolution_and_keep_the_waypoints() {
+        let mut rng = ChaCha8Rng::seed_from_u64(33);
+        for _ in 0..50 {
+            let mut path: Vec<Vec<f64>> = (0..rng.gen_range(2..8))
+                .map(|_| (0..3).map(|_| rng.gen_range(-2.5..2.5)).collect())
+                .collect();
+            path.insert(1, path[0].clone()); // a repeated waypoint
+            let times = time_parameterize(&path, &[1.0; 3], &[2.0; 3]).unwrap();
+            let samples = resample(&path, &times, JOINT_STEP, TIP_STEP, &planar_tip).unwrap();
+            assert_eq!(samples[0], (0.0, path[0].clone()));
+            assert_eq!(
+                samples.last().unwrap(),
+                &(*times.last().unwrap(), path.last().unwrap().clone())
+            );
+            assert_resolution(&samples);
+            // Every waypoint appears, exactly, at its time stamp.
+            for (q, t) in path.iter().zip(&times) {
+                assert!(samples.iter().any(|(ts, qs)| ts == t && qs == q));
+            }
+            // Samples lie on the segments at constant velocity.
+            for (t, q) in &samples {
+                let i = times.partition_point(|x| x <= t).clamp(1, times.len() - 1) - 1;
+                let s = (t - times[i]) / (times[i + 1] - times[i]);
+                for j in 0..3 {
+                    let expected = path[i][j] + s * (path[i + 1][j] - path[i][j]);
+                    assert!((q[j] - expected).abs() < 1e-9);
+                }
+            }
+        }
+    }
+
+    /// densify → time_parameterize → resample: nothing is left to insert, so the final samples
+    /// obey the resolution and the velocity and acceleration limits at once.
+    #[test]
+    fn densified_timed_samples_obey_resolution_and_limits() {
+        let mut rng = ChaCha8Rng::seed_from_u64(34);
+        for _ in 0..20 {
+            let path: Vec<Vec<f64>> = (0..5)
+                .map(|_| (0..3).map(|_| rng.gen_range(-2.0..2.0)).collect())
+                .collect();
+            let dense = densify(&path, JOINT_STEP, TIP_STEP, &planar_tip).unwrap();
+            for q in &path {
+                assert!(dense.contains(q));
+            }
+            let (v, a) = ([1.0, 0.8, 1.2], [2.0, 1.5, 3.0]);
+            let times = time_parameterize(&dense, &v, &a).unwrap();
+            let samples = resample(&dense, &times, JOINT_STEP, TIP_STEP, &planar_tip).unwrap();
+            assert_eq!(samples.len(), dense.len());
+            assert_resolution(&samples);
+            let (qs, ts): (Vec<Vec<f64>>, Vec<f64>) =
+                samples.into_iter().map(|(t, q)| (q, t)).unzip();
+            let (vr, ar) = worst_ratios(&qs, &ts, &v, &a);
+            assert!(vr <= 1.0 + 1e-6 && ar <= 1.0 + 1e-6, "v {vr}, a {ar}");
+        }
+    }
+
+    #[test]
+    fn resample_rejects_bad_times_steps_and_a_jumping_tip() {
+        let path = vec![vec![0.0, 0.0, 0.0], vec![0.5, 0.0, 0.0]];
+        assert!(resample(&path, &[0.0], JOINT_STEP, TIP_STEP, &planar_tip).is_err());
+        assert!(resample(&path, &[0.0, 0.0], JOINT_STEP, TIP_STEP, &planar_tip).is_err());
+        assert!(resample(&path, &[1.0, 0.5], JOINT_STEP, TIP_STEP, &planar_tip).is_err());
+        assert!(resample(&path, &[0.0, 1.0], 0.0, TIP_STEP, &planar_tip).is_err());
+        let jump = |q: &[f64]| Vector3::new(if q[0] > 0.25 { 1.0 } else { 0.0 }, 0.0, 0.0);
+        assert_eq!(
+            resample(&path, &[0.0, 1.0], JOINT_STEP, TIP_STEP, &jump),
+            Err(TimingError::TipUnresolved(0))
+        );
+        let single = resample(&path[..1], &[3.0], JOINT_STEP, TIP_STEP, &planar_tip).unwrap();
+        assert_eq!(single, vec![(0.0, path[0].clone())]);
+    }
+}
