@@ -66,8 +66,8 @@ const MAX_SPEED_RATIO: f64 = 3.0;
 /// acceleration between rates `y` and `x` is `a = 2 x y (d x − e y)/(x + y)`, homogeneous of
 /// degree 3 (scaling both rates by λ scales it by λ³), so the controllable rates form
 /// intervals `[0, K_i]` (the speed-ratio bound is scale-free too) and the forward pass never
-/// gets stuck: the limits always hold. Each
-/// segment's rate is then locally maximal (no single segment can be sped up alone).
+/// gets stuck: the limits always hold. Each segment's rate is then locally maximal (no single
+/// segment can be sped up alone).
 ///
 /// Repeated waypoints (zero-length segments) share the time stamp of their predecessor; a
 /// single waypoint gets `[0.0]`, an empty path no stamps.
