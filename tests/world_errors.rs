@@ -241,9 +241,8 @@ fn pathological_inputs_are_errors_not_panics() {
     }
 }
 
-// Enable when `check` lands: the CLI must exit 2 and print file:line on stderr.
+// The CLI must exit 2 and print file:line on stderr.
 #[test]
-#[ignore]
 fn check_command_exits_2_with_file_and_line_for_each_malformed_world() {
     for &(name, _, _) in CASES {
         let (path, line) = fixture(name);

@@ -3,8 +3,11 @@
 //! Exit codes (DESIGN.md): 0 pass, 1 the check failed (contact, unsafe disagreement, no
 //! plan found, an infeasible step end), 2 bad input or usage.
 
+mod bench;
 mod check;
 mod plan;
+mod recording;
+mod replay;
 mod verify;
 
 use std::path::{Path, PathBuf};
@@ -73,7 +76,7 @@ pub enum Command {
         select: Select,
         #[command(flatten)]
         planner: PlannerArgs,
-        /// Record the run to this MCAP file.
+        /// Record the run to this MCAP file (default: <world name>.mcap, or <climb>.mcap).
         #[arg(long, value_name = "FILE.mcap")]
         record: Option<PathBuf>,
         #[arg(long)]
@@ -229,15 +232,22 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             plan,
             select,
             planner,
-            record: _,
+            record,
             json,
-        } => verify::run(&world, plan.as_deref(), &select, &planner, json),
-        Command::Bench { .. } => not_built("bench"),
-        Command::Replay { .. } => not_built("replay"),
+        } => verify::run(
+            &world,
+            plan.as_deref(),
+            &select,
+            &planner,
+            record.as_deref(),
+            json,
+        ),
+        Command::Bench {
+            world,
+            runs,
+            space,
+            json,
+        } => bench::run(&world, runs, space, json),
+        Command::Replay { file, json } => replay::run(&file, json),
     }
-}
-
-fn not_built(what: &str) -> Result<ExitCode> {
-    eprintln!("trussclimb {what}: not built yet");
-    Ok(ExitCode::from(2))
 }

@@ -21,10 +21,42 @@ pub fn step_rng(seed: u64, k: usize) -> ChaCha8Rng {
     rng
 }
 
-/// The world's steps selected by `--step` (all when absent), as planning requests.
-pub fn requests(world: &World, select: &Select) -> Result<Vec<StepRequest>> {
-    if let Some(c) = &select.climb {
-        bail!("--climb {c}: whole climbs are not built yet (single steps only)");
+/// The steps to plan: `--climb` (a chained sequence, grippers alternating), `--step`, or
+/// every step of the world.
+pub struct Selection {
+    pub climb: Option<String>,
+    pub reqs: Vec<StepRequest>,
+}
+
+pub fn requests(world: &World, select: &Select) -> Result<Selection> {
+    if let Some(id) = &select.climb {
+        let Some(c) = world.climb(id) else {
+            let ids: Vec<_> = world.climbs.iter().map(|c| c.id.as_str()).collect();
+            bail!(
+                "{}: no climb \"{id}\" (climbs: {})",
+                world.path,
+                ids.join(", ")
+            )
+        };
+        world.check_sequence(c).map_err(anyhow::Error::new)?;
+        let mut base = c.base_gripper;
+        let mut reqs = Vec::new();
+        for (k, s) in c.steps.iter().enumerate() {
+            reqs.push(StepRequest {
+                id: format!("{}/{}", c.id, k + 1),
+                base,
+                base_foothold: s.base,
+                from: s.from,
+                to: s.to,
+                start_q: None,
+            });
+            // The gripper that arrived holds; the other one swings next.
+            base = base.other();
+        }
+        return Ok(Selection {
+            climb: Some(c.id.clone()),
+            reqs,
+        });
     }
     let steps: Vec<_> = match &select.step {
         Some(id) => match world.step(id) {
@@ -43,7 +75,7 @@ pub fn requests(world: &World, select: &Select) -> Result<Vec<StepRequest>> {
     if steps.is_empty() {
         bail!("{}: the world has no [[steps]] to plan", world.path);
     }
-    Ok(steps
+    let reqs = steps
         .into_iter()
         .map(|s| StepRequest {
             id: s.id.clone(),
@@ -53,24 +85,62 @@ pub fn requests(world: &World, select: &Select) -> Result<Vec<StepRequest>> {
             to: s.to,
             start_q: None,
         })
-        .collect())
+        .collect();
+    Ok(Selection { climb: None, reqs })
 }
 
-/// Plans every request; the first failure ends the run.
+/// The gait of a step (the paper's footnote 1): inchworm when the base foothold is at an end
+/// of the three footholds, otherwise flipping-over (the swing passes over the base, keeping
+/// its heading) or turning-around (it turns about the base).
+pub fn gait(world: &World, r: &StepRequest) -> &'static str {
+    let p = |i: usize| world.footholds[i].frame.translation.vector;
+    let (a, b, c) = (p(r.from), p(r.base_foothold), p(r.to));
+    let span = (c - a).norm();
+    if span < (b - a).norm().max((c - b).norm()) {
+        return "inchworm";
+    }
+    let (u, v) = (b - a, c - b);
+    if u.norm() > 1e-9
+        && v.norm() > 1e-9
+        && u.normalize().dot(&v.normalize()) > 45f64.to_radians().cos()
+    {
+        "flipping-over"
+    } else {
+        "turning-around"
+    }
+}
+
+/// Plans every request; in a climb each step starts where the previous one ended (the same
+/// joint vector: plan samples are in URDF joint order whichever gripper is the base). The
+/// first failure ends the run.
 pub fn plan_all(
     world: &World,
     robot: &Robot,
-    reqs: &[StepRequest],
+    sel: &Selection,
     opts: &PlanOptions,
     seed: u64,
 ) -> Result<Vec<StepPlan>, PlanError> {
-    reqs.iter()
-        .enumerate()
-        .map(|(k, r)| plan_step(robot, world, r, opts, &mut step_rng(seed, k)))
-        .collect()
+    let mut out: Vec<StepPlan> = Vec::new();
+    for (k, r) in sel.reqs.iter().enumerate() {
+        let mut r = r.clone();
+        if sel.climb.is_some() {
+            r.start_q = out
+                .last()
+                .and_then(|p| p.step.samples.last())
+                .map(|s| s.q.clone());
+        }
+        out.push(plan_step(robot, world, &r, opts, &mut step_rng(seed, k))?);
+    }
+    Ok(out)
 }
 
-pub fn plan_file(world: &World, robot: &Robot, seed: u64, plans: &[StepPlan]) -> PlanFile {
+pub fn plan_file(
+    world: &World,
+    robot: &Robot,
+    seed: u64,
+    climb: Option<String>,
+    plans: &[StepPlan],
+) -> PlanFile {
     PlanFile {
         format: FORMAT.into(),
         robot: robot.name.clone(),
@@ -80,14 +150,15 @@ pub fn plan_file(world: &World, robot: &Robot, seed: u64, plans: &[StepPlan]) ->
         },
         world: world.path.clone(),
         seed,
-        climb: None,
+        climb,
         steps: plans.iter().map(|p| p.step.clone()).collect(),
     }
 }
 
-pub fn summary_json(p: &StepPlan) -> serde_json::Value {
+pub fn summary_json(p: &StepPlan, gait: &str) -> serde_json::Value {
     json!({
         "id": p.step.id,
+        "gait": gait,
         "stats": p.step.stats,
         "samples": p.step.samples.len(),
         "duration_s": p.step.samples.last().map(|s| s.t).unwrap_or(0.0),
@@ -106,8 +177,8 @@ pub fn run(
 ) -> Result<ExitCode> {
     let (world, robot) = load(world)?;
     let opts = args.options()?;
-    let reqs = requests(&world, select)?;
-    let plans = match plan_all(&world, &robot, &reqs, &opts, args.seed) {
+    let sel = requests(&world, select)?;
+    let plans = match plan_all(&world, &robot, &sel, &opts, args.seed) {
         Ok(p) => p,
         Err(e) => {
             if json_out {
@@ -117,20 +188,21 @@ pub fn run(
             return Ok(ExitCode::from(1));
         }
     };
-    let file = plan_file(&world, &robot, args.seed, &plans);
+    let file = plan_file(&world, &robot, args.seed, sel.climb.clone(), &plans);
     if let Some(path) = out {
         write_atomic(path, serde_json::to_string_pretty(&file)?.as_bytes())?;
     }
     if json_out {
         print_json(
-            &json!({"ok": true, "out": out.map(|p| p.display().to_string()), "steps": plans.iter().map(summary_json).collect::<Vec<_>>()}),
+            &json!({"ok": true, "out": out.map(|p| p.display().to_string()), "steps": plans.iter().zip(&sel.reqs).map(|(p, r)| summary_json(p, gait(&world, r))).collect::<Vec<_>>()}),
         );
     } else {
-        for p in &plans {
+        for (p, r) in plans.iter().zip(&sel.reqs) {
             let s = &p.step.stats;
             println!(
-                "{}: planned in {:.2} ms, {} iterations, {} nodes, swing path {:.3} m, {:.2} s of motion, {} samples",
+                "{} ({}): planned in {:.2} ms, {} iterations, {} nodes, swing path {:.3} m, {:.2} s of motion, {} samples",
                 p.step.id,
+                gait(&world, r),
                 s.planning_time_s * 1e3,
                 s.iterations,
                 s.tree_nodes,

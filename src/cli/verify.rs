@@ -5,10 +5,14 @@ use std::cell::RefCell;
 use std::path::Path;
 use std::process::ExitCode;
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use anyhow::{Context, Result, bail};
 use serde_json::json;
 
 use super::plan::{plan_all, plan_file, requests};
+use super::recording::Recording;
 use super::{PlannerArgs, Select, load, print_json};
 use trussclimb::collision::Checker;
 use trussclimb::plan::file::{FORMAT, PlanFile, PlanStep};
@@ -104,6 +108,25 @@ fn read_plan(path: &Path, robot: &Robot) -> Result<PlanFile> {
     Ok(plan)
 }
 
+/// The step's gait from its footholds (the `from` foothold is found by its pose).
+fn gait_of(world: &World, base_fh: usize, step: &PlanStep) -> &'static str {
+    let (Ok(from), Ok(to)) = (
+        foothold_at(world, &step.from_pose, "from_pose", &step.id),
+        foothold_at(world, &step.to_pose, "to_pose", &step.id),
+    ) else {
+        return "unknown";
+    };
+    let r = trussclimb::plan::StepRequest {
+        id: step.id.clone(),
+        base: Gripper::G1,
+        base_foothold: base_fh,
+        from,
+        to,
+        start_q: None,
+    };
+    super::plan::gait(world, &r)
+}
+
 fn base_of(step: &PlanStep) -> Result<Gripper> {
     match step.base_link.as_str() {
         "g1_grasp" => Ok(Gripper::G1),
@@ -179,6 +202,7 @@ pub fn run(
     plan_path: Option<&Path>,
     select: &Select,
     args: &PlannerArgs,
+    record: Option<&Path>,
     json_out: bool,
 ) -> Result<ExitCode> {
     let (world, robot) = load(world)?;
@@ -186,9 +210,9 @@ pub fn run(
     let plan = match plan_path {
         Some(p) => read_plan(p, &robot)?,
         None => {
-            let reqs = requests(&world, select)?;
-            match plan_all(&world, &robot, &reqs, &opts, args.seed) {
-                Ok(plans) => plan_file(&world, &robot, args.seed, &plans),
+            let sel = requests(&world, select)?;
+            match plan_all(&world, &robot, &sel, &opts, args.seed) {
+                Ok(plans) => plan_file(&world, &robot, args.seed, sel.climb.clone(), &plans),
                 Err(e) => {
                     if json_out {
                         print_json(&json!({"pass": false, "error": e.to_string()}));
@@ -211,12 +235,53 @@ pub fn run(
     };
     let cfg = SimConfig::default();
     let mut reports = Vec::new();
-    for step in steps {
+    let default_record = format!(
+        "{}.mcap",
+        plan.climb
+            .clone()
+            .unwrap_or_else(|| world.name.clone())
+            .replace('/', "_")
+    );
+    let record_path = record
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| default_record.into());
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        // A second Ctrl-C (or a handler already installed by a test harness) is not an error.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let ids: Vec<String> = steps.iter().map(|s| s.id.clone()).collect();
+    let mut rec = Recording::create(
+        &record_path,
+        &world,
+        &robot,
+        &serde_json::to_string_pretty(&plan)?,
+        plan.seed,
+        &ids,
+        interrupt.clone(),
+    )?;
+    for (index, step) in steps.into_iter().enumerate() {
         let base = base_of(step)?;
         let base_fh = foothold_at(&world, &step.base_pose, "base_pose", &step.id)?;
         let to_fh = foothold_at(&world, &step.to_pose, "to_pose", &step.id)?;
         let checker = RefCell::new(Checker::new(&robot, &world, base, base_fh, opts.margin));
         let verdict = |q: &[f64]| checker.borrow_mut().in_collision(&robot, q);
+        let base_frame = world.footholds[base_fh].frame;
+        let gait = gait_of(&world, base_fh, step);
+        let path: Vec<nalgebra::Point3<f64>> = step
+            .samples
+            .iter()
+            .map(|s| {
+                nalgebra::Point3::from(
+                    (base_frame * robot.swing_pose(base, &s.q))
+                        .translation
+                        .vector,
+                )
+            })
+            .collect();
+        rec.step_start(index, step, gait, &path);
+        let mut sim_step = 0u64;
         let report = verify_step(
             &robot,
             &world,
@@ -226,25 +291,47 @@ pub fn run(
             to_fh,
             &verdict,
             &cfg,
-            &mut |_| {},
+            &mut |f| {
+                sim_step += 1;
+                rec.frame(f, &step.id, sim_step, &robot, base, &base_frame);
+            },
         )
         .with_context(|| format!("step \"{}\": cannot simulate", step.id))?;
+        rec.step_end(index, step, gait, report.pass, report.sim_time_s);
+        if interrupt.load(Ordering::SeqCst) || rec.failed() {
+            reports.push(report);
+            break;
+        }
         if !json_out {
             print_report(&report);
         }
         reports.push(report);
     }
-    let pass = reports.iter().all(|r| r.pass);
+    let interrupted = interrupt.load(Ordering::SeqCst);
+    let pass = !interrupted && reports.len() == ids.len() && reports.iter().all(|r| r.pass);
+    let summary = json!({"pass": pass, "world": world.path, "robot": robot.name, "seed": plan.seed,
+        "climb": plan.climb, "interrupted": interrupted, "steps": reports});
+    let recorded = rec.finish(&summary);
+    if interrupted {
+        let what = match &recorded {
+            Ok(p) => p.display().to_string(),
+            Err(e) => format!("{e:#}"),
+        };
+        eprintln!("interrupted: {what}");
+        return Ok(ExitCode::from(1));
+    }
+    let recorded = recorded?;
     if json_out {
-        print_json(
-            &json!({"pass": pass, "world": world.path, "robot": robot.name, "seed": plan.seed, "steps": reports}),
-        );
+        let mut doc = summary;
+        doc["recording"] = json!(recorded.display().to_string());
+        print_json(&doc);
     } else {
         println!(
-            "{}: {} of {} steps pass",
+            "{}: {} of {} steps pass; recorded {}",
             if pass { "PASS" } else { "FAIL" },
             reports.iter().filter(|r| r.pass).count(),
-            reports.len()
+            reports.len(),
+            recorded.display()
         );
     }
     Ok(if pass {
