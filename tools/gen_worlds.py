@@ -1,0 +1,229 @@
+#!/usr/bin/env python3
+"""Generates the four shipped truss worlds (worlds/*.toml) of trussclimb.
+
+A lattice tower segment: four 60 mm columns on a square plan, horizontal square rungs at
+panel heights, one diagonal brace per panel and face (zig-zag), built in tower-local
+coordinates (the climbing face is x = 0, the robot works outside it, on -x) and then placed
+in general position by a yaw about z and a translation. Footholds are given by pole, t and
+the world direction the grasp z axis should take (from the pole into the robot); gamma_deg
+is solved from it (R = Rz(a) Ry(b) Rx(gamma), eq. 3), and a grasped square beam gets
+roll_deg = gamma mod 90 so it is grasped face-on.
+
+Usage: python3 tools/gen_worlds.py   (writes worlds/paper-5d.toml ... climb-6d.toml)
+"""
+import math
+import os
+
+SIZE = 0.06
+
+
+def sub(a, b):
+    return [a[i] - b[i] for i in range(3)]
+
+
+def add(a, b):
+    return [a[i] + b[i] for i in range(3)]
+
+
+def scale(a, s):
+    return [x * s for x in a]
+
+
+def dot(a, b):
+    return sum(a[i] * b[i] for i in range(3))
+
+
+def norm(a):
+    return math.sqrt(dot(a, a))
+
+
+def unit(a):
+    return scale(a, 1.0 / norm(a))
+
+
+def rz(a, v):
+    c, s = math.cos(a), math.sin(a)
+    return [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]]
+
+
+def ry(b, v):
+    c, s = math.cos(b), math.sin(b)
+    return [c * v[0] + s * v[2], v[1], -s * v[0] + c * v[2]]
+
+
+def gamma_for(n, approach):
+    """gamma (rad) that turns the grasp z axis of eq. 3's frame for pole direction n closest
+    to `approach`: in the frame Rz(a)Ry(b), Rx(gamma) e_z = (0, -sin g, cos g)."""
+    if n[0] ** 2 + n[1] ** 2 <= 1e-18:
+        a = 0.0
+    else:
+        a = math.atan2(n[1], n[0])
+    b = -math.atan2(n[2], math.sqrt(max(0.0, 1.0 - n[2] ** 2)))
+    local = ry(-b, rz(-a, approach))
+    return math.atan2(-local[1], local[2])
+
+
+class Tower:
+    """Tower-local geometry; `place` maps it to the world (yaw about z, then shift)."""
+
+    def __init__(self, width, depth, panels, panel_h, z0, yaw_deg, shift):
+        self.w, self.d, self.np, self.ph, self.z0 = width, depth, panels, panel_h, z0
+        self.yaw = math.radians(yaw_deg)
+        self.shift = shift
+        self.poles = []  # (id, shape, p0_local, p1_local, roll or None)
+
+    def place_point(self, p):
+        return add(rz(self.yaw, p), self.shift)
+
+    def place_dir(self, v):
+        return rz(self.yaw, v)
+
+    def build(self, brace_flip=False, skip=()):
+        w, d, ph, z0 = self.w, self.d, self.ph, self.z0
+        top = z0 + self.np * ph
+        cols = {"A": (0.0, 0.0), "B": (0.0, w), "C": (d, 0.0), "D": (d, w)}
+        for cid, (x, y) in cols.items():
+            self.poles.append((cid, "cylinder", [x, y, 0.0], [x, y, top + 0.3], None))
+        # faces as (name, corner0, corner1); rungs run corner0 -> corner1
+        faces = [("F", "A", "B"), ("S", "A", "C"), ("T", "B", "D"), ("K", "C", "D")]
+        rolls = [0.0, 15.0, 30.0, 45.0, 60.0, 75.0]
+        k = 0
+        for i in range(self.np + 1):
+            z = z0 + i * ph
+            for fname, c0, c1 in faces:
+                pid = f"R{fname}{i}"
+                if pid in skip:
+                    continue
+                a, b = cols[c0], cols[c1]
+                self.poles.append(
+                    (pid, "square", [a[0], a[1], z], [b[0], b[1], z], rolls[k % len(rolls)])
+                )
+                k += 1
+        for i in range(self.np):
+            zl, zh = z0 + i * ph, z0 + (i + 1) * ph
+            for j, (fname, c0, c1) in enumerate(faces):
+                pid = f"X{fname}{i}"
+                if pid in skip:
+                    continue
+                a, b = cols[c0], cols[c1]
+                up_at_c1 = (i + j + (1 if brace_flip else 0)) % 2 == 0
+                lo, hi = (a, b) if up_at_c1 else (b, a)
+                self.poles.append(
+                    (pid, "cylinder", [lo[0], lo[1], zl], [hi[0], hi[1], zh], None)
+                )
+
+    def pole(self, pid):
+        for p in self.poles:
+            if p[0] == pid:
+                return p
+        raise KeyError(pid)
+
+    def world_pole(self, pid):
+        _, shape, p0, p1, roll = self.pole(pid)
+        a, b = self.place_point(p0), self.place_point(p1)
+        return shape, a, unit(sub(b, a)), norm(sub(b, a)), roll
+
+
+def fmt(v):
+    return "[" + ", ".join(f"{x:.12f}" for x in v) + "]"
+
+
+def write_world(path, name, robot, comment, tower, footholds, steps, climbs):
+    """footholds: (id, pole, t, approach_local); steps: (id, base, from, to, gripper);
+    climbs: (id, gripper, [(base, from, to)])."""
+    gam = {}
+    rolls = {}
+    for fid, pid, t, appr in footholds:
+        shape, _, n, _, _ = tower.world_pole(pid)
+        g = math.degrees(gamma_for(n, tower.place_dir(appr)))
+        gam[fid] = g
+        if shape == "square":
+            rolls.setdefault(pid, g % 90.0)
+    out = ["# " + line if line else "#" for line in comment.strip("\n").split("\n")]
+    out += ["# (generated by tools/gen_worlds.py)", f'name = "{name}"', f'robot = "{robot}"', ""]
+    for pid, shape, _, _, roll in tower.poles:
+        _, p0, n, length, _ = tower.world_pole(pid)
+        out += ["[[poles]]", f'id = "{pid}"', f'shape = "{shape}"', f"p0 = {fmt(p0)}",
+                f"dir = {fmt(n)}", f"length = {length:.12f}", f"size = {SIZE}"]
+        if shape == "square":
+            out.append(f"roll_deg = {rolls.get(pid, roll):.12f}")
+        out.append("")
+    for fid, pid, t, _ in footholds:
+        out += ["[[footholds]]", f'id = "{fid}"', f'pole = "{pid}"', f"t = {t:.4f}",
+                f"gamma_deg = {gam[fid]:.12f}", ""]
+    for sid, b, f, t, g in steps:
+        out += ["[[steps]]", f'id = "{sid}"', f'base = "{b}"', f'from = "{f}"', f'to = "{t}"',
+                f'base_gripper = "{g}"', ""]
+    for cid, g, seq in climbs:
+        s = ", ".join(f'["{b}", "{f}", "{t}"]' for b, f, t in seq)
+        out += ["[[climbs]]", f'id = "{cid}"', f'base_gripper = "{g}"', f"steps = [{s}]", ""]
+    with open(path, "w") as fh:
+        fh.write("\n".join(out))
+
+
+def climb_steps(cid, gripper, seq):
+    """The climb's steps as [[steps]] entries C1-1, C1-2, ... with alternating grippers."""
+    other = {"g1": "g2", "g2": "g1"}
+    res, g = [], gripper
+    for k, (b, f, t) in enumerate(seq):
+        res.append((f"{cid}-{k + 1}", b, f, t, g))
+        g = other[g]
+    return res
+
+
+OUT = -1.0  # the robot works on the -x side of the climbing face x = 0
+FACE = [OUT, 0.0, 0.0]
+
+
+def climb_world(name, robot, yaw, shift):
+    tw = Tower(width=0.5, depth=0.5, panels=2, panel_h=1.2, z0=0.0, yaw_deg=yaw, shift=shift)
+    tw.build()
+    fh = [("F0", "A", 0.45, FACE), ("F1", "A", 1.00, FACE), ("F2", "A", 0.70, FACE),
+          ("F3", "B", 0.75, FACE), ("F4", "RF1", 0.25, FACE), ("F5", "B", 1.65, FACE),
+          ("F6", "A", 1.95, FACE), ("F7", "B", 2.20, FACE)]
+    seq = [("F1", "F0", "F2"), ("F2", "F1", "F3"), ("F3", "F2", "F4"),
+           ("F4", "F3", "F5"), ("F5", "F4", "F6"), ("F6", "F5", "F7")]
+    comment = f"""{name}: climbing a lattice tower segment ({robot}).
+Four columns A, B, C, D (60 mm tubes) on a 0.5 m square plan, square rungs R<face><level>
+every 1.2 m, one diagonal brace X<face><panel> per panel and face (zig-zag). The tower is
+yawed {yaw} deg and shifted; the robot climbs the outer side of face F (columns A, B).
+Climb C1 (grippers alternate g1, g2, ...):
+  C1-1 inchworm on A (rear gripper up behind the front one),
+  C1-2 inchworm A -> B (crab across, the base stays lowest),
+  C1-3 flip A -> rung RF1 over the base on B,
+  C1-4 flip B -> B over the base on the rung (passing the rung joint),
+  C1-5 flip rung -> A over the brace XF1,
+  C1-6 inchworm B -> B higher (base on A).
+Each climb step is also a [[steps]] entry C1-k."""
+    write_world(f"worlds/{name}.toml", name, robot, comment, tw, fh,
+                climb_steps("C1", "g1", seq), [("C1", "g1", seq)])
+
+
+def paper_world(name, robot, yaw, shift):
+    tw = Tower(width=0.5, depth=0.5, panels=2, panel_h=1.2, z0=0.0, yaw_deg=yaw, shift=shift)
+    tw.build()
+    fh = [("P0", "A", 0.45, FACE), ("P1", "A", 0.95, FACE), ("P2", "B", 0.75, FACE),
+          ("P3", "RF1", 0.25, FACE), ("P4", "A", 1.50, FACE)]
+    seq = [("P1", "P0", "P2"), ("P2", "P1", "P3"), ("P3", "P2", "P4")]
+    steps = [("S1", "P1", "P0", "P2", "g1"), ("S2", "P3", "P1", "P4", "g2")]
+    steps += climb_steps("C1", "g1", seq)
+    comment = f"""{name}: a lattice tower segment like the paper's simulations ({robot}).
+Four columns A, B, C, D (60 mm tubes) on a 0.5 m square plan, 60 mm square rungs
+R<face><level> every 1.2 m (various rolls), one oblique brace X<face><panel> per panel and
+face (zig-zag); 24 poles, yawed {yaw} deg and shifted into general position. The robot
+works on the outer side of face F (columns A, B): every grasp z axis points out of it.
+  S1 (base P1 on A by g1): from A low (P0) to B (P2); the brace XF0 runs between the two
+     footholds, so the straight joint and Cartesian motions hit it.
+  S2 (base P3 on rung RF1 by g2): from A below the rung (P1) to A above it (P4); the rung
+     joint (RF1, RS1 and the column) lies on the way.
+Climb C1 (also as steps C1-1..3): S1, then B -> rung RF1 (base P2 on B), then B -> A above
+the rung (base on the rung): three pole changes."""
+    write_world(f"worlds/{name}.toml", name, robot, comment, tw, fh, steps, [("C1", "g1", seq)])
+
+
+if __name__ == "__main__":
+    os.chdir(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+    climb_world("climb-5d", "climbot5d", 23.0, [1.37, -0.62, 0.0])
+    climb_world("climb-6d", "climbot6d", -61.0, [-0.84, 2.15, 0.0])
+    paper_world("paper-5d", "climbot5d", 37.0, [0.92, 0.41, 0.0])
+    paper_world("paper-6d", "climbot6d", 112.0, [-1.25, -0.33, 0.0])
