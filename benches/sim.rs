@@ -3,7 +3,6 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use std::path::Path;
 use trussclimb::plan::file::Sample;
 use trussclimb::robot::Robot;
 use trussclimb::sim::{SimConfig, Simulation, verify_samples};

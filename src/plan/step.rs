@@ -39,6 +39,8 @@ pub struct PlanOptions {
     pub sample_joint_step: f64,
     /// Output resolution: max swing-gripper motion between samples (m).
     pub sample_tip_step: f64,
+    /// Measure the IK and collision time split (`Motion::timed`; two clock reads per call).
+    pub timed: bool,
 }
 
 impl Default for PlanOptions {
@@ -53,6 +55,7 @@ impl Default for PlanOptions {
             accel_limit: 120f64.to_radians(),
             sample_joint_step: 1f64.to_radians(),
             sample_tip_step: 0.010,
+            timed: false,
         }
     }
 }
@@ -210,6 +213,7 @@ pub fn plan_step<R: Rng>(
     let checker = Checker::new(robot, world, req.base, req.base_foothold, opts.margin);
     let space = Space::new(robot, opts.space);
     let mut motion = Motion::new(robot, checker, space, opts.motion);
+    motion.timed = opts.timed;
     let offset = Isometry3::translation(opts.retreat_dx, 0.0, opts.retreat_dz);
 
     // Initial and goal configurations (eq. 4) with their straight retreat/approach.
