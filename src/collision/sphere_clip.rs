@@ -27,7 +27,7 @@ pub fn clip_segment_to_sphere(
     let t_c = (centre - p0).dot(dir);
     let foot = p0 + dir.into_inner() * t_c;
     let h2 = radius * radius - (foot - centre).norm_squared();
-    if !(h2 >= 0.0) {
+    if h2.is_nan() || h2 < 0.0 {
         return None;
     }
     let h = h2.sqrt();
