@@ -15,6 +15,15 @@ use crate::robot::Robot;
 use crate::robot::capsule::Capsule;
 use crate::world::{Gripper, World};
 
+/// Squared distance from `p` to the segment [a, b].
+#[inline]
+fn point_segment_distance_squared(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + ab * t)).norm_squared()
+}
+
 /// Default safety margin added to the sum of radii (m).
 pub const DEFAULT_MARGIN: f64 = 0.005;
 
@@ -61,6 +70,9 @@ pub struct Checker {
     pub base_frame: Isometry3<f64>,
     pub poles: Vec<PoleSegment>,
     capsules: Vec<LinkCapsule>,
+    /// Per link: a sphere (centre in the link frame, radius) containing its capsules, and the
+    /// range of its capsules in `capsules` — a cheap bound tested before exact distances.
+    link_spheres: Vec<(Point3<f64>, f64, usize, usize)>,
     /// Capsule index pairs to check for self-collision.
     self_pairs: Vec<(u16, u16)>,
     /// The base gripper's group and the pole it holds (the one exclusion).
@@ -94,6 +106,26 @@ impl Checker {
                     local: *c,
                 });
             }
+        }
+        let mut link_spheres = Vec::new();
+        let mut k = 0;
+        while k < capsules.len() {
+            let link = capsules[k].link;
+            let end = k + capsules[k..].iter().take_while(|c| c.link == link).count();
+            let (mut lo, mut hi) = (capsules[k].local.a.coords, capsules[k].local.a.coords);
+            for c in &capsules[k..end] {
+                for p in [c.local.a.coords, c.local.b.coords] {
+                    lo = lo.inf(&p);
+                    hi = hi.sup(&p);
+                }
+            }
+            let centre = Point3::from((lo + hi) / 2.0);
+            let radius = capsules[k..end]
+                .iter()
+                .map(|c| (c.local.a - centre).norm().max((c.local.b - centre).norm()) + c.local.radius)
+                .fold(0.0, f64::max);
+            link_spheres.push((centre, radius, k, end));
+            k = end;
         }
         let mut self_pairs = Vec::new();
         for i in 0..capsules.len() {
@@ -146,6 +178,7 @@ impl Checker {
             base_frame,
             poles,
             capsules,
+            link_spheres,
             self_pairs,
             base_group,
             held_pole: foothold.pole,
@@ -171,16 +204,27 @@ impl Checker {
     }
 
     /// Algorithm 1 (fixed): whether configuration `q` is in collision, with early exit.
+    /// A link whose bounding sphere is clear of a pole segment skips its capsules' exact
+    /// segment–segment distances for that pole.
     pub fn in_collision(&mut self, robot: &Robot, q: &[f64]) -> bool {
         self.place(robot, q);
-        for (c, lc) in self.world_caps.iter().zip(&self.capsules) {
+        for &(centre, radius, start, end) in &self.link_spheres {
+            let link = self.capsules[start].link;
+            let c = self.poses[link] * centre;
+            let group = self.capsules[start].group;
             for p in &self.poles {
-                if lc.group == self.base_group && p.pole == self.held_pole {
+                if group == self.base_group && p.pole == self.held_pole {
                     continue;
                 }
-                let r = c.radius + p.radius + self.margin;
-                if segment_distance_squared(&c.a, &c.b, &p.a, &p.b) < r * r {
-                    return true;
+                let r = radius + p.radius + self.margin;
+                if point_segment_distance_squared(&c, &p.a, &p.b) >= r * r {
+                    continue;
+                }
+                for w in &self.world_caps[start..end] {
+                    let r = w.radius + p.radius + self.margin;
+                    if segment_distance_squared(&w.a, &w.b, &p.a, &p.b) < r * r {
+                        return true;
+                    }
                 }
             }
         }
@@ -247,5 +291,33 @@ impl Checker {
             .zip(&self.capsules)
             .map(|(w, c)| (c.link, *w))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The early-exit, sphere-culled check agrees with the exhaustive clearance over all pairs.
+    #[test]
+    fn culled_check_agrees_with_exhaustive_clearance_on_random_configurations() {
+        for (world, robot) in [("paper-5d", "climbot5d"), ("paper-6d", "climbot6d")] {
+            let w = World::load(world).unwrap();
+            let r = Robot::builtin(robot).unwrap();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+            for s in &w.steps {
+                let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
+                let (mut hits, n) = (0, 3000);
+                for _ in 0..n {
+                    let q: Vec<f64> = r.joints.iter().map(|j| rng.gen_range(j.lower..j.upper)).collect();
+                    let fast = c.in_collision(&r, &q);
+                    let (clear, _) = c.clearance(&r, &q);
+                    assert_eq!(fast, clear < DEFAULT_MARGIN, "{world} {}: q = {q:?}, clearance {clear}", s.id);
+                    hits += usize::from(fast);
+                }
+                assert!(hits > 0 && hits < n, "{world} {}: {hits}/{n} in collision", s.id);
+            }
+        }
     }
 }

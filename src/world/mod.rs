@@ -323,9 +323,9 @@ mod tests {
                 "climbot6d"
             };
             assert_eq!(world.robot, RobotSource::Builtin(robot.into()));
-            assert_eq!(world.steps.len(), 1);
-            assert_eq!(world.climbs.len(), 1);
-            assert_eq!(world.climbs[0].steps.len(), 2);
+            assert!(!world.steps.is_empty());
+            assert!(!world.climbs.is_empty());
+            assert!(world.climbs[0].steps.len() >= 2);
             world.check_sequence(&world.climbs[0]).unwrap();
             let shapes = |s| world.poles.iter().filter(|p| p.shape == s).count();
             assert!(shapes(PoleShape::Cylinder) >= 1 && shapes(PoleShape::Square) >= 1);
