@@ -235,7 +235,9 @@ fn planner_on(world: &str, space: SpaceKind) {
         let mut ok = 0;
         let (mut raw, mut smooth) = (0.0, 0.0);
         for seed in 0..seeds {
-            let Some(p) = plan(&w, &r, req, space, seed) else { continue };
+            let Some(p) = plan(&w, &r, req, space, seed) else {
+                continue;
+            };
             ok += 1;
             raw += p.raw_length_m;
             smooth += p.smoothed_length_m;
@@ -248,9 +250,23 @@ fn planner_on(world: &str, space: SpaceKind) {
             );
             check_trajectory(&w, &r, req, &p, seed < 5);
         }
-        println!("{world} {:?} {}: {ok}/{seeds} planned, mean raw {:.3} m, smoothed {:.3} m", space, req.id, raw / ok as f64, smooth / ok as f64);
-        assert!(ok as f64 >= 0.99 * seeds as f64, "{world} {}: only {ok}/{seeds} planned", req.id);
-        assert!(smooth <= raw, "{}: smoothing made the path longer on average", req.id);
+        println!(
+            "{world} {:?} {}: {ok}/{seeds} planned, mean raw {:.3} m, smoothed {:.3} m",
+            space,
+            req.id,
+            raw / ok as f64,
+            smooth / ok as f64
+        );
+        assert!(
+            ok as f64 >= 0.99 * seeds as f64,
+            "{world} {}: only {ok}/{seeds} planned",
+            req.id
+        );
+        assert!(
+            smooth <= raw,
+            "{}: smoothing made the path longer on average",
+            req.id
+        );
     }
 }
 

@@ -127,6 +127,16 @@ fn gait_of(world: &World, base_fh: usize, step: &PlanStep) -> &'static str {
     super::plan::gait(world, &r)
 }
 
+/// The plan as attached to the recording: planning time is wall-clock, so it is zeroed to
+/// keep recordings of equal inputs byte-identical (everything else is kept).
+fn without_wall_clock(plan: &PlanFile) -> PlanFile {
+    let mut p = plan.clone();
+    for s in &mut p.steps {
+        s.stats.planning_time_s = 0.0;
+    }
+    p
+}
+
 fn base_of(step: &PlanStep) -> Result<Gripper> {
     match step.base_link.as_str() {
         "g1_grasp" => Ok(Gripper::G1),
@@ -256,7 +266,7 @@ pub fn run(
         &record_path,
         &world,
         &robot,
-        &serde_json::to_string_pretty(&plan)?,
+        &serde_json::to_string_pretty(&without_wall_clock(&plan))?,
         plan.seed,
         &ids,
         interrupt.clone(),
@@ -311,7 +321,15 @@ pub fn run(
     let pass = !interrupted && reports.len() == ids.len() && reports.iter().all(|r| r.pass);
     let summary = json!({"pass": pass, "world": world.path, "robot": robot.name, "seed": plan.seed,
         "climb": plan.climb, "interrupted": interrupted, "steps": reports});
-    let recorded = rec.finish(&summary);
+    // The recording holds nothing wall-clock, so equal inputs give byte-identical files.
+    let mut recorded_verdict = summary.clone();
+    if let Some(steps) = recorded_verdict["steps"].as_array_mut() {
+        for s in steps.iter_mut().filter_map(|s| s.as_object_mut()) {
+            s.remove("wall_time_s");
+            s.remove("realtime_factor");
+        }
+    }
+    let recorded = rec.finish(&recorded_verdict);
     if interrupted {
         let what = match &recorded {
             Ok(p) => p.display().to_string(),

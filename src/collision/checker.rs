@@ -20,7 +20,11 @@ use crate::world::{Gripper, World};
 fn point_segment_distance_squared(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
     let ab = b - a;
     let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if len2 > 0.0 {
+        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     (p - (a + ab * t)).norm_squared()
 }
 
@@ -122,7 +126,9 @@ impl Checker {
             let centre = Point3::from((lo + hi) / 2.0);
             let radius = capsules[k..end]
                 .iter()
-                .map(|c| (c.local.a - centre).norm().max((c.local.b - centre).norm()) + c.local.radius)
+                .map(|c| {
+                    (c.local.a - centre).norm().max((c.local.b - centre).norm()) + c.local.radius
+                })
                 .fold(0.0, f64::max);
             link_spheres.push((centre, radius, k, end));
             k = end;
@@ -310,13 +316,26 @@ mod tests {
                 let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
                 let (mut hits, n) = (0, 3000);
                 for _ in 0..n {
-                    let q: Vec<f64> = r.joints.iter().map(|j| rng.gen_range(j.lower..j.upper)).collect();
+                    let q: Vec<f64> = r
+                        .joints
+                        .iter()
+                        .map(|j| rng.gen_range(j.lower..j.upper))
+                        .collect();
                     let fast = c.in_collision(&r, &q);
                     let (clear, _) = c.clearance(&r, &q);
-                    assert_eq!(fast, clear < DEFAULT_MARGIN, "{world} {}: q = {q:?}, clearance {clear}", s.id);
+                    assert_eq!(
+                        fast,
+                        clear < DEFAULT_MARGIN,
+                        "{world} {}: q = {q:?}, clearance {clear}",
+                        s.id
+                    );
                     hits += usize::from(fast);
                 }
-                assert!(hits > 0 && hits < n, "{world} {}: {hits}/{n} in collision", s.id);
+                assert!(
+                    hits > 0 && hits < n,
+                    "{world} {}: {hits}/{n} in collision",
+                    s.id
+                );
             }
         }
     }

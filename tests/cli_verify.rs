@@ -1,0 +1,127 @@
+//! `trussclimb verify` end to end, as a user runs it.
+
+use std::process::Command;
+
+fn trussclimb(args: &[&str], dir: &std::path::Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn verify_passes_records_and_gives_byte_identical_recordings_for_equal_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = [
+        "verify", "paper-6d", "--step", "S1", "--seed", "4", "--record", "run.mcap",
+    ];
+    let first = trussclimb(&args, dir.path());
+    assert_eq!(
+        first.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let a = std::fs::read(dir.path().join("run.mcap")).unwrap();
+    let second = trussclimb(&args, dir.path());
+    assert_eq!(second.status.code(), Some(0));
+    let b = std::fs::read(dir.path().join("run.mcap")).unwrap();
+    assert!(
+        a == b,
+        "recordings differ ({} vs {} bytes)",
+        a.len(),
+        b.len()
+    );
+    let replay = trussclimb(&["replay", "run.mcap", "--json"], dir.path());
+    let v: serde_json::Value = serde_json::from_slice(&replay.stdout).unwrap();
+    assert_eq!(v["verdict"]["pass"], serde_json::json!(true));
+    assert_eq!(v["contact_count"], serde_json::json!(0));
+}
+
+#[test]
+fn verify_of_a_hand_made_plan_through_a_pole_fails_with_exit_1_and_bad_plans_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = trussclimb(
+        &[
+            "plan",
+            "paper-5d",
+            "--step",
+            "S1",
+            "--seed",
+            "2",
+            "--out",
+            "plan.json",
+        ],
+        dir.path(),
+    );
+    assert_eq!(
+        plan.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&plan.stderr)
+    );
+    let text = std::fs::read_to_string(dir.path().join("plan.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // Straight joint-space motion from the first to the last sample: the world's S1 is
+    // built so that this hits a pole.
+    let samples = v["steps"][0]["samples"].as_array().unwrap().clone();
+    let (q0, q1) = (
+        samples[0]["q"].clone(),
+        samples[samples.len() - 1]["q"].clone(),
+    );
+    let n = 400;
+    let straight: Vec<serde_json::Value> = (0..=n)
+        .map(|k| {
+            let f = k as f64 / n as f64;
+            let q: Vec<f64> = q0
+                .as_array()
+                .unwrap()
+                .iter()
+                .zip(q1.as_array().unwrap())
+                .map(|(a, b)| a.as_f64().unwrap() * (1.0 - f) + b.as_f64().unwrap() * f)
+                .collect();
+            serde_json::json!({"t": 8.0 * f, "q": q})
+        })
+        .collect();
+    v["steps"][0]["samples"] = serde_json::json!(straight);
+    std::fs::write(
+        dir.path().join("straight.json"),
+        serde_json::to_string(&v).unwrap(),
+    )
+    .unwrap();
+    let out = trussclimb(
+        &[
+            "verify",
+            "paper-5d",
+            "--plan",
+            "straight.json",
+            "--json",
+            "--record",
+            "s.mcap",
+        ],
+        dir.path(),
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["pass"], serde_json::json!(false));
+    assert!(!r["steps"][0]["contacts"].as_array().unwrap().is_empty());
+    // Malformed plans are bad input.
+    std::fs::write(dir.path().join("bad.json"), &text[..text.len() / 2]).unwrap();
+    let out = trussclimb(&["verify", "paper-5d", "--plan", "bad.json"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    let mut nan = v.clone();
+    nan["steps"][0]["samples"][3]["q"][0] = serde_json::json!("NaN");
+    std::fs::write(
+        dir.path().join("nan.json"),
+        serde_json::to_string(&nan).unwrap(),
+    )
+    .unwrap();
+    let out = trussclimb(&["verify", "paper-5d", "--plan", "nan.json"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+}
