@@ -25,14 +25,7 @@ fn setup(name: &str) -> (World, Robot, StepRequest, Vec<f64>) {
     })
     .expect("built-in robot");
     let s = world.steps.first().expect("a step").clone();
-    let req = StepRequest {
-        id: s.id.clone(),
-        base: s.base_gripper,
-        base_foothold: s.base,
-        from: s.from,
-        to: s.to,
-        start_q: None,
-    };
+    let req = StepRequest::from_step(&s);
     let mut checker = Checker::new(&robot, &world, req.base, req.base_foothold, 0.005);
     let frame =
         world.footholds[req.base_foothold].frame.inverse() * world.footholds[req.from].frame;

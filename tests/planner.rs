@@ -24,14 +24,7 @@ fn load(name: &str) -> (World, Robot) {
 fn requests(w: &World) -> Vec<StepRequest> {
     w.steps
         .iter()
-        .map(|s| StepRequest {
-            id: s.id.clone(),
-            base: s.base_gripper,
-            base_foothold: s.base,
-            from: s.from,
-            to: s.to,
-            start_q: None,
-        })
+        .map(StepRequest::from_step)
         .collect()
 }
 

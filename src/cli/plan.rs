@@ -77,14 +77,7 @@ pub fn requests(world: &World, select: &Select) -> Result<Selection> {
     }
     let reqs = steps
         .into_iter()
-        .map(|s| StepRequest {
-            id: s.id.clone(),
-            base: s.base_gripper,
-            base_foothold: s.base,
-            from: s.from,
-            to: s.to,
-            start_q: None,
-        })
+        .map(StepRequest::from_step)
         .collect();
     Ok(Selection { climb: None, reqs })
 }

@@ -73,6 +73,20 @@ pub struct StepRequest {
     pub start_q: Option<Vec<f64>>,
 }
 
+impl StepRequest {
+    /// The planning request of a world's `[[steps]]` entry (the planner chooses the start).
+    pub fn from_step(s: &crate::world::Step) -> StepRequest {
+        StepRequest {
+            id: s.id.clone(),
+            base: s.base_gripper,
+            base_foothold: s.base,
+            from: s.from,
+            to: s.to,
+            start_q: None,
+        }
+    }
+}
+
 /// Why a step could not be planned (exit code 1: the input was fine, the check failed).
 #[derive(thiserror::Error, Debug, Clone)]
 pub enum PlanError {
