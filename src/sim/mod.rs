@@ -7,6 +7,7 @@
 //! rapier 0.36 speaks glam `f32` types; conversion happens in [`convert`] and nowhere else.
 
 pub mod clearance;
+pub mod climb;
 pub mod contacts;
 pub mod convert;
 pub mod model;

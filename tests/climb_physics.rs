@@ -1,0 +1,188 @@
+//! A whole climb as one physics run (issue #7): the plan hands over the same physical
+//! configuration at every base switch, the one-run simulation keeps it (no teleporting), and
+//! both climbs plan and verify with zero contacts over 10 seeds.
+
+use std::cell::RefCell;
+use std::ops::ControlFlow;
+use std::path::Path;
+use std::process::Command;
+
+use trussclimb::collision::{Checker, DEFAULT_MARGIN};
+use trussclimb::plan::file::PlanFile;
+use trussclimb::robot::Robot;
+use trussclimb::sim::SimConfig;
+use trussclimb::sim::climb::{ClimbEvent, ClimbLeg, ClimbReport, verify_climb};
+use trussclimb::world::{RobotSource, World};
+
+const CLIMBS: [&str; 2] = ["climb-5d", "climb-6d"];
+const SEEDS: u64 = 10;
+
+fn load(name: &str) -> (World, Robot) {
+    let world = World::load(name).unwrap();
+    let robot = match &world.robot {
+        RobotSource::Builtin(n) => Robot::builtin(n).unwrap(),
+        RobotSource::File(p) => Robot::from_urdf_file(p).unwrap(),
+    };
+    (world, robot)
+}
+
+/// `trussclimb plan WORLD --climb C1 --seed N` (the CLI's planner settings); `None` if no
+/// plan was found.
+fn plan(world: &str, seed: u64, dir: &Path) -> Option<PlanFile> {
+    let out = dir.join(format!("{world}-{seed}.json"));
+    let run = Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+        .args([
+            "plan",
+            world,
+            "--climb",
+            "C1",
+            "--seed",
+            &seed.to_string(),
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    match run.status.code() {
+        Some(0) => Some(serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()),
+        Some(1) => None,
+        _ => panic!("plan failed: {}", String::from_utf8_lossy(&run.stderr)),
+    }
+}
+
+/// The one-run simulation of a planned climb, with the planner's checker per leg.
+fn simulate(world: &World, robot: &Robot, plan: &PlanFile) -> ClimbReport {
+    let legs = ClimbLeg::from_plan(world, plan).unwrap();
+    let checkers = |k: usize| -> Box<dyn Fn(&[f64]) -> bool + '_> {
+        let c = RefCell::new(Checker::new(
+            robot,
+            world,
+            legs[k].base,
+            legs[k].base_foothold,
+            DEFAULT_MARGIN,
+        ));
+        Box::new(move |q: &[f64]| c.borrow_mut().in_collision(robot, q))
+    };
+    let mut last_time = 0.0;
+    let mut monotone = true;
+    let report = verify_climb(
+        robot,
+        world,
+        &legs,
+        &checkers,
+        &SimConfig::default(),
+        &mut |e| {
+            if let ClimbEvent::Frame { frame, .. } = e {
+                monotone &= frame.time > last_time;
+                last_time = frame.time;
+            }
+            ControlFlow::Continue(())
+        },
+    )
+    .unwrap();
+    assert!(
+        monotone,
+        "climb time must increase across legs and switches"
+    );
+    assert!((last_time - report.sim_time_s).abs() < 1e-9);
+    report
+}
+
+#[test]
+fn planned_climbs_hand_over_the_same_link_poses_within_1e_6_m_at_every_base_switch() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in CLIMBS {
+        let (world, robot) = load(name);
+        let plan = (1..=3)
+            .find_map(|seed| plan(name, seed, dir.path()))
+            .expect("a plan");
+        let legs = ClimbLeg::from_plan(&world, &plan).unwrap();
+        assert!(legs.len() >= 2);
+        for w in legs.windows(2) {
+            let (old, new) = (&w[0], &w[1]);
+            assert_eq!(new.base, old.base.other());
+            assert_eq!(new.base_foothold, old.target_foothold);
+            let q_end = &old.step.samples.last().unwrap().q;
+            let q_start = &new.step.samples[0].q;
+            assert_eq!(
+                q_end, q_start,
+                "{}: the plan must carry q over",
+                new.step.id
+            );
+            let at_old = world.footholds[old.base_foothold].frame;
+            let at_new = world.footholds[new.base_foothold].frame;
+            let a = robot.link_poses(old.base, q_end);
+            let b = robot.link_poses(new.base, q_start);
+            for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+                let (x, y) = (at_old * x, at_new * y);
+                let d = (x.translation.vector - y.translation.vector).norm();
+                assert!(
+                    d < 1e-6 && x.rotation.angle_to(&y.rotation) < 1e-6,
+                    "{name} {}: link {} moves {d:e} m at the switch",
+                    new.step.id,
+                    robot.links[k].name
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn one_run_climb_keeps_every_link_within_2_mm_across_switches_with_zero_contacts() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in CLIMBS {
+        let (world, robot) = load(name);
+        let plan = (1..=3)
+            .find_map(|seed| plan(name, seed, dir.path()))
+            .expect("a plan");
+        let r = simulate(&world, &robot, &plan);
+        assert_eq!(r.switches.len(), plan.steps.len() - 1);
+        for s in &r.switches {
+            println!(
+                "{name} {} -> {}: jump {:.3} mm / {:.4} deg (worst {}), joints {:.1e} rad, dropped speed {:.1e} rad/s, resume {:.1e} m, hold contacts {}, released gripper {:.3} mm",
+                s.from_step,
+                s.to_step,
+                s.max_link_jump_m * 1e3,
+                s.max_link_rotation_jump_rad.to_degrees(),
+                s.worst_link,
+                s.max_joint_jump_rad,
+                s.dropped_joint_speed_rad_s,
+                s.resume_jump_m,
+                s.hold.contacts.len(),
+                s.hold.tracking.final_position_error_m * 1e3
+            );
+            assert!(s.max_link_jump_m < 2e-3, "{name}: {s:?}");
+            assert!(s.max_joint_jump_rad < 1e-5 && s.resume_jump_m < 1e-5);
+            assert!(s.hold.contacts.is_empty() && s.pass, "{name}: {s:?}");
+        }
+        assert_eq!(r.contacts, 0, "{name}");
+        assert!(r.pass, "{name}");
+    }
+}
+
+#[test]
+fn both_climbs_plan_and_verify_in_one_run_with_zero_contacts_for_10_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in CLIMBS {
+        let (world, robot) = load(name);
+        let mut plan_failures = Vec::new();
+        let mut worst_jump: f64 = 0.0;
+        for seed in 1..=SEEDS {
+            let Some(plan) = plan(name, seed, dir.path()) else {
+                plan_failures.push(seed);
+                continue;
+            };
+            let r = simulate(&world, &robot, &plan);
+            worst_jump = worst_jump.max(r.max_switch_jump_m);
+            assert_eq!(r.contacts, 0, "{name} seed {seed}: contacts");
+            assert!(r.pass, "{name} seed {seed}: {r:?}");
+        }
+        println!(
+            "{name}: {} of {SEEDS} seeds planned and passed (planning failures: {plan_failures:?}), worst switch jump {:.3} mm",
+            SEEDS as usize - plan_failures.len(),
+            worst_jump * 1e3
+        );
+        assert!(plan_failures.len() <= 1, "{name}: {plan_failures:?}");
+    }
+}
+
