@@ -401,7 +401,13 @@ impl Simulation {
             .get_mut(*mb_handle)
             .expect("the multibody handle is checked at construction");
         mb.forward_kinematics(&pipeline.bodies, true);
-        mb.update_rigid_bodies(&mut pipeline.bodies, true);
+        // `set_position` (unlike `update_rigid_bodies`) flags the move, so the next step's
+        // collision detection sees the colliders at the new poses and not the old ones.
+        for link in mb.links() {
+            if let Some(rb) = pipeline.bodies.get_mut(link.rigid_body_handle()) {
+                rb.set_position(*link.local_to_world(), true);
+            }
+        }
         for slot in &self.bodies {
             if let Some(rb) = pipeline.bodies.get_mut(slot.handle)
                 && rb.is_dynamic()
