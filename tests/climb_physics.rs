@@ -11,7 +11,7 @@ use trussclimb::collision::{Checker, DEFAULT_MARGIN};
 use trussclimb::plan::file::PlanFile;
 use trussclimb::robot::Robot;
 use trussclimb::sim::SimConfig;
-use trussclimb::sim::climb::{ClimbEvent, ClimbLeg, ClimbReport, verify_climb};
+use trussclimb::sim::climb::{ClimbEvent, ClimbLeg, ClimbReport, PlannerVerdict, verify_climb};
 use trussclimb::world::{RobotSource, World};
 
 const CLIMBS: [&str; 2] = ["climb-5d", "climb-6d"];
@@ -53,7 +53,7 @@ fn plan(world: &str, seed: u64, dir: &Path) -> Option<PlanFile> {
 /// The one-run simulation of a planned climb, with the planner's checker per leg.
 fn simulate(world: &World, robot: &Robot, plan: &PlanFile) -> ClimbReport {
     let legs = ClimbLeg::from_plan(world, plan).unwrap();
-    let checkers = |k: usize| -> Box<dyn Fn(&[f64]) -> bool + '_> {
+    let checkers = |k: usize| -> PlannerVerdict<'_> {
         let c = RefCell::new(Checker::new(
             robot,
             world,
@@ -186,3 +186,68 @@ fn both_climbs_plan_and_verify_in_one_run_with_zero_contacts_for_10_seeds() {
     }
 }
 
+#[test]
+fn verify_climb_records_one_continuous_run_with_step_marks_and_switch_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("climb.mcap");
+    let run = Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+        .args([
+            "verify", "climb-6d", "--climb", "C1", "--seed", "1", "--json", "--record",
+        ])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let steps = doc["steps"].as_array().unwrap().len();
+    let switches = doc["switches"].as_array().unwrap();
+    assert_eq!(switches.len(), steps - 1);
+    for s in switches {
+        assert!(s["max_link_jump_m"].as_f64().unwrap() < 2e-3, "{s}");
+        assert_eq!(s["hold"]["contacts"].as_array().unwrap().len(), 0);
+    }
+
+    let data = std::fs::read(&rec).unwrap();
+    let (mut marks, mut tf) = (Vec::new(), Vec::new());
+    for m in mcap::MessageStream::new(&data).unwrap() {
+        let m = m.unwrap();
+        match m.channel.topic.as_str() {
+            "/climb/step" => {
+                let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+                marks.push((m.log_time, v));
+            }
+            "/tf" => tf.push(m.log_time),
+            _ => {}
+        }
+    }
+    // Start and end of every step in order; each step starts where the previous one ended
+    // and its mark names the holding gripper.
+    assert_eq!(marks.len(), 2 * steps);
+    for (k, pair) in marks.chunks(2).enumerate() {
+        let (start, end) = (&pair[0], &pair[1]);
+        assert_eq!(start.1["phase"], "start");
+        assert_eq!(end.1["phase"], "end");
+        assert_eq!(start.1["index"], k);
+        assert_eq!(end.1["verdict"], "PASS");
+        assert!(start.1["gait"].as_str().unwrap().contains(" holds "));
+        assert!(start.0 < end.0);
+        if k > 0 {
+            assert_eq!(
+                start.0,
+                marks[2 * k - 1].0,
+                "step {k} starts when {} ends",
+                k - 1
+            );
+        }
+    }
+    // /tf never pauses, switches included: one message per TF period.
+    let period = (trussclimb::record::TF_PERIOD_S * 1e9) as u64;
+    for w in tf.windows(2) {
+        assert!(w[1] > w[0] && w[1] - w[0] <= period + period / 2, "{w:?}");
+    }
+}

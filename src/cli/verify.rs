@@ -2,6 +2,7 @@
 //! the planner's collision verdicts with rapier's contacts, judge, and exit 0/1/2.
 
 use std::cell::RefCell;
+use std::ops::ControlFlow;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -17,7 +18,10 @@ use super::{PlannerArgs, Select, load, print_json};
 use trussclimb::collision::Checker;
 use trussclimb::plan::file::{FORMAT, PlanFile, PlanStep};
 use trussclimb::robot::Robot;
-use trussclimb::sim::verify::{VerifyReport, verify_step};
+use trussclimb::sim::climb::{
+    ClimbEvent, ClimbLeg, ClimbReport, PlannerVerdict, SwitchReport, verify_climb,
+};
+use trussclimb::sim::verify::{StepFrame, VerifyReport, verify_step};
 use trussclimb::sim::{SimConfig, contacts::Other};
 use trussclimb::world::{Gripper, World};
 
@@ -207,6 +211,124 @@ fn print_report(r: &VerifyReport) {
     );
 }
 
+/// A climb plan as one physics run ([`verify_climb`]): the recording's time and `/tf` run on
+/// across base switches, and every `/climb/step` mark names the holding gripper and foothold.
+#[allow(clippy::too_many_arguments)]
+fn run_climb(
+    world: &World,
+    robot: &Robot,
+    plan: &PlanFile,
+    margin: f64,
+    cfg: &SimConfig,
+    rec: &mut Recording,
+    interrupt: &AtomicBool,
+    json_out: bool,
+) -> Result<ClimbReport> {
+    let legs = ClimbLeg::from_plan(world, plan)?;
+    let checkers = |k: usize| -> PlannerVerdict<'_> {
+        let c = RefCell::new(Checker::new(
+            robot,
+            world,
+            legs[k].base,
+            legs[k].base_foothold,
+            margin,
+        ));
+        Box::new(move |q: &[f64]| c.borrow_mut().in_collision(robot, q))
+    };
+    let marks: Vec<String> = legs
+        .iter()
+        .map(|l| {
+            format!(
+                "{}; {} swings, {} holds {}",
+                gait_of(world, l.base_foothold, l.step),
+                l.base.other().name(),
+                l.base.name(),
+                world.footholds[l.base_foothold].id
+            )
+        })
+        .collect();
+    let (mut leg_start, mut sim_step, mut switch_pass) = (0.0, 0u64, true);
+    let report = verify_climb(robot, world, &legs, &checkers, cfg, &mut |e| {
+        match e {
+            ClimbEvent::LegStart { index, time } => {
+                let l = &legs[*index];
+                let base_frame = world.footholds[l.base_foothold].frame;
+                let path: Vec<nalgebra::Point3<f64>> = l
+                    .step
+                    .samples
+                    .iter()
+                    .map(|s| {
+                        (base_frame * robot.swing_pose(l.base, &s.q))
+                            .translation
+                            .vector
+                            .into()
+                    })
+                    .collect();
+                (leg_start, sim_step, switch_pass) = (*time, 0, true);
+                rec.offset = *time;
+                rec.step_start(*index, l.step, &marks[*index], &path);
+            }
+            ClimbEvent::Switch { report, .. } => {
+                switch_pass = report.pass;
+                if !json_out {
+                    print_switch(report);
+                }
+            }
+            ClimbEvent::Frame { index, frame, .. } => {
+                let l = &legs[*index];
+                sim_step += 1;
+                let local = StepFrame {
+                    time: frame.time - leg_start,
+                    ..**frame
+                };
+                let base_frame = world.footholds[l.base_foothold].frame;
+                rec.frame(&local, &l.step.id, sim_step, robot, l.base, &base_frame);
+            }
+            ClimbEvent::LegEnd {
+                index,
+                time,
+                report,
+            } => {
+                rec.offset = leg_start;
+                let pass = report.pass && switch_pass;
+                rec.step_end(
+                    *index,
+                    legs[*index].step,
+                    &marks[*index],
+                    pass,
+                    time - leg_start,
+                );
+                if !json_out {
+                    print_report(report);
+                }
+            }
+        }
+        if interrupt.load(Ordering::SeqCst) || rec.failed() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })?;
+    Ok(report)
+}
+
+fn print_switch(s: &SwitchReport) {
+    println!(
+        "switch {} -> {} (base {}): links move {:.3} mm / {:.4}° (worst {}), dropped joint speed {:.3} rad/s; hold {} s: {} contacts, released gripper {:.2} mm off its foothold: {}",
+        s.from_step,
+        s.to_step,
+        s.new_base,
+        s.max_link_jump_m * 1e3,
+        s.max_link_rotation_jump_rad.to_degrees(),
+        s.worst_link,
+        s.dropped_joint_speed_rad_s,
+        s.hold.sim_time_s,
+        s.hold.contacts.len(),
+        s.hold.tracking.final_position_error_m * 1e3,
+        if s.pass { "PASS" } else { "FAIL" }
+    );
+}
+
 pub fn run(
     world: &Option<String>,
     plan_path: Option<&Path>,
@@ -271,62 +393,91 @@ pub fn run(
         &ids,
         interrupt.clone(),
     )?;
-    for (index, step) in steps.into_iter().enumerate() {
-        let base = base_of(step)?;
-        let base_fh = foothold_at(&world, &step.base_pose, "base_pose", &step.id)?;
-        let to_fh = foothold_at(&world, &step.to_pose, "to_pose", &step.id)?;
-        let checker = RefCell::new(Checker::new(&robot, &world, base, base_fh, opts.margin));
-        let verdict = |q: &[f64]| checker.borrow_mut().in_collision(&robot, q);
-        let base_frame = world.footholds[base_fh].frame;
-        let gait = gait_of(&world, base_fh, step);
-        let path: Vec<nalgebra::Point3<f64>> = step
-            .samples
-            .iter()
-            .map(|s| {
-                nalgebra::Point3::from(
-                    (base_frame * robot.swing_pose(base, &s.q))
-                        .translation
-                        .vector,
-                )
-            })
-            .collect();
-        rec.step_start(index, step, gait, &path);
-        let mut sim_step = 0u64;
-        let report = verify_step(
-            &robot,
+    // A whole climb is one physics run; single steps (or a selection) start afresh each.
+    let mut switches = None;
+    if plan.climb.is_some() && steps.len() == plan.steps.len() {
+        let climb = run_climb(
             &world,
-            step,
-            base,
-            base_fh,
-            to_fh,
-            &verdict,
+            &robot,
+            &plan,
+            opts.margin,
             &cfg,
-            &mut |f| {
-                sim_step += 1;
-                rec.frame(f, &step.id, sim_step, &robot, base, &base_frame);
-            },
-        )
-        .with_context(|| format!("step \"{}\": cannot simulate", step.id))?;
-        rec.step_end(index, step, gait, report.pass, report.sim_time_s);
-        if interrupt.load(Ordering::SeqCst) || rec.failed() {
+            &mut rec,
+            &interrupt,
+            json_out,
+        )?;
+        reports = climb.steps;
+        switches = Some(climb.switches);
+    } else {
+        for (index, step) in steps.into_iter().enumerate() {
+            let base = base_of(step)?;
+            let base_fh = foothold_at(&world, &step.base_pose, "base_pose", &step.id)?;
+            let to_fh = foothold_at(&world, &step.to_pose, "to_pose", &step.id)?;
+            let checker = RefCell::new(Checker::new(&robot, &world, base, base_fh, opts.margin));
+            let verdict = |q: &[f64]| checker.borrow_mut().in_collision(&robot, q);
+            let base_frame = world.footholds[base_fh].frame;
+            let gait = gait_of(&world, base_fh, step);
+            let path: Vec<nalgebra::Point3<f64>> = step
+                .samples
+                .iter()
+                .map(|s| {
+                    nalgebra::Point3::from(
+                        (base_frame * robot.swing_pose(base, &s.q))
+                            .translation
+                            .vector,
+                    )
+                })
+                .collect();
+            rec.step_start(index, step, gait, &path);
+            let mut sim_step = 0u64;
+            let report = verify_step(
+                &robot,
+                &world,
+                step,
+                base,
+                base_fh,
+                to_fh,
+                &verdict,
+                &cfg,
+                &mut |f| {
+                    sim_step += 1;
+                    rec.frame(f, &step.id, sim_step, &robot, base, &base_frame);
+                },
+            )
+            .with_context(|| format!("step \"{}\": cannot simulate", step.id))?;
+            rec.step_end(index, step, gait, report.pass, report.sim_time_s);
+            if interrupt.load(Ordering::SeqCst) || rec.failed() {
+                reports.push(report);
+                break;
+            }
+            if !json_out {
+                print_report(&report);
+            }
             reports.push(report);
-            break;
         }
-        if !json_out {
-            print_report(&report);
-        }
-        reports.push(report);
     }
     let interrupted = interrupt.load(Ordering::SeqCst);
-    let pass = !interrupted && reports.len() == ids.len() && reports.iter().all(|r| r.pass);
-    let summary = json!({"pass": pass, "world": world.path, "robot": robot.name, "seed": plan.seed,
+    let pass = !interrupted
+        && reports.len() == ids.len()
+        && reports.iter().all(|r| r.pass)
+        && switches.iter().flatten().all(|s: &SwitchReport| s.pass);
+    let mut summary = json!({"pass": pass, "world": world.path, "robot": robot.name, "seed": plan.seed,
         "climb": plan.climb, "interrupted": interrupted, "steps": reports});
+    if let Some(sw) = &switches {
+        summary["switches"] = json!(sw);
+    }
     // The recording holds nothing wall-clock, so equal inputs give byte-identical files.
     let mut recorded_verdict = summary.clone();
     if let Some(steps) = recorded_verdict["steps"].as_array_mut() {
         for s in steps.iter_mut().filter_map(|s| s.as_object_mut()) {
             s.remove("wall_time_s");
             s.remove("realtime_factor");
+        }
+    }
+    if let Some(sw) = recorded_verdict["switches"].as_array_mut() {
+        for h in sw.iter_mut().filter_map(|s| s["hold"].as_object_mut()) {
+            h.remove("wall_time_s");
+            h.remove("realtime_factor");
         }
     }
     let recorded = rec.finish(&recorded_verdict);

@@ -25,6 +25,9 @@ use std::ops::ControlFlow;
 /// Hold time of the configuration right after a base switch, seconds.
 pub const SWITCH_HOLD_S: f64 = 0.1;
 
+/// The planner's collision verdict on a configuration, for one leg's base.
+pub type PlannerVerdict<'a> = Box<dyn Fn(&[f64]) -> bool + 'a>;
+
 /// One step of a climb as the simulation runs it.
 #[derive(Clone, Copy, Debug)]
 pub struct ClimbLeg<'a> {
@@ -183,13 +186,14 @@ fn max_jump(a: &[Isometry3<f64>], b: &[Isometry3<f64>]) -> (f64, f64, usize) {
 /// simulation rooted at its base gripper and started from the joint state the previous leg
 /// (and its switch hold) ended in; the leg's motor targets start there and join its plan at
 /// the second sample. `planner_in_collision(k)` is the planner's checker for leg k's base.
-/// Times handed to `observer` continue across legs; once it returns `Break` the run stops at
-/// the end of the current leg (the report then has fewer steps and does not pass).
+/// Times handed to `observer` continue across legs. The run stops at the end of a leg that
+/// failed (its motion or its switch: a gripper that did not arrive cannot take the base) or
+/// once `observer` returned `Break`; the report then has fewer steps and does not pass.
 pub fn verify_climb<'a>(
     robot: &Robot,
     world: &World,
     legs: &[ClimbLeg],
-    planner_in_collision: &dyn Fn(usize) -> Box<dyn Fn(&[f64]) -> bool + 'a>,
+    planner_in_collision: &dyn Fn(usize) -> PlannerVerdict<'a>,
     cfg: &SimConfig,
     observer: &mut dyn FnMut(&ClimbEvent) -> ControlFlow<()>,
 ) -> Result<ClimbReport, ClimbError> {
@@ -223,6 +227,7 @@ pub fn verify_climb<'a>(
         let target = frame_of(leg.target_foothold)?;
         let mut samples: Vec<Sample> = leg.step.samples.clone();
         let mut sim = Simulation::new(robot, world, leg.base, leg.base_foothold, cfg)?;
+        let mut switch_pass = true;
         if let Some((prev, prev_index)) = last.take() {
             let q_end = prev.joint_positions();
             let dropped = prev
@@ -289,6 +294,7 @@ pub fn verify_climb<'a>(
                 report: &report,
             })
             .is_break();
+            switch_pass = report.pass;
             switches.push(report);
         }
         let t0 = time;
@@ -318,9 +324,11 @@ pub fn verify_climb<'a>(
             report: &report,
         })
         .is_break();
+        // A gripper that did not arrive cannot take the base: the climb ends at a failure.
+        let failed = !report.pass || !switch_pass;
         steps.push(report);
         last = Some((sim, index));
-        if stop {
+        if stop || failed {
             break;
         }
     }
