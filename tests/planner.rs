@@ -22,10 +22,7 @@ fn load(name: &str) -> (World, Robot) {
 }
 
 fn requests(w: &World) -> Vec<StepRequest> {
-    w.steps
-        .iter()
-        .map(StepRequest::from_step)
-        .collect()
+    w.steps.iter().map(StepRequest::from_step).collect()
 }
 
 fn plan(w: &World, r: &Robot, req: &StepRequest, space: SpaceKind, seed: u64) -> Option<StepPlan> {
@@ -217,12 +214,11 @@ fn check_trajectory(w: &World, r: &Robot, req: &StepRequest, p: &StepPlan, exact
     }
 }
 
-/// The paper's single-step problem of each world (step S1) over 200 seeds; the harder
-/// steps and the whole climbs run in `.ci/run` and `trussclimb bench`.
+/// Every step of the world over 200 seeds; the exact parry re-check on 3 seeds per step.
 fn planner_on(world: &str, space: SpaceKind) {
     let (w, r) = load(world);
-    let reqs: Vec<StepRequest> = requests(&w).into_iter().filter(|q| q.id == "S1").collect();
-    assert_eq!(reqs.len(), 1, "{world} has a step S1");
+    let reqs = requests(&w);
+    assert!(reqs.len() >= 2, "{world} has steps");
     let seeds = 200;
     for req in &reqs {
         let mut ok = 0;
@@ -241,7 +237,7 @@ fn planner_on(world: &str, space: SpaceKind) {
                 p.smoothed_length_m,
                 p.shortcut_length_m
             );
-            check_trajectory(&w, &r, req, &p, seed < 5);
+            check_trajectory(&w, &r, req, &p, seed < 3);
         }
         println!(
             "{world} {:?} {}: {ok}/{seeds} planned, mean raw {:.3} m, smoothed {:.3} m",

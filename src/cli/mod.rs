@@ -122,8 +122,13 @@ pub struct PlannerArgs {
     /// Max nodes of the two trees together.
     #[arg(long, default_value_t = 500)]
     pub max_nodes: usize,
-    /// Planning time limit per step (seconds).
-    #[arg(long, default_value_t = 5.0)]
+    /// Max Bi-RRT iterations per attempt (a deterministic bound; attempts restart at the
+    /// node limit, 4 per start/goal IK branch pair).
+    #[arg(long, default_value_t = 5000)]
+    pub max_iterations: u64,
+    /// Planning time limit per step (seconds): a safety net; a plan that hits it depends on
+    /// the machine's speed, so it is not reproducible.
+    #[arg(long, default_value_t = 30.0)]
     pub time_limit: f64,
     /// Safety margin added to the sum of radii (metres).
     #[arg(long, default_value_t = 0.005)]
@@ -172,6 +177,7 @@ impl PlannerArgs {
             bail!("--accel-limit must be positive");
         }
         o.rrt.max_nodes = self.max_nodes;
+        o.rrt.max_iterations = self.max_iterations;
         o.rrt.time_limit = Duration::from_secs_f64(self.time_limit);
         o.margin = self.margin;
         o.motion.sweep = (2.0 * self.margin).clamp(0.002, 0.01);

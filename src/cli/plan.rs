@@ -75,10 +75,7 @@ pub fn requests(world: &World, select: &Select) -> Result<Selection> {
     if steps.is_empty() {
         bail!("{}: the world has no [[steps]] to plan", world.path);
     }
-    let reqs = steps
-        .into_iter()
-        .map(StepRequest::from_step)
-        .collect();
+    let reqs = steps.into_iter().map(StepRequest::from_step).collect();
     Ok(Selection { climb: None, reqs })
 }
 
@@ -158,6 +155,7 @@ pub fn summary_json(p: &StepPlan, gait: &str) -> serde_json::Value {
         "raw_length_m": p.raw_length_m,
         "shortcut_length_m": p.shortcut_length_m,
         "smoothed_length_m": p.smoothed_length_m,
+        "motion": p.motion,
     })
 }
 

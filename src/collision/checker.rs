@@ -77,8 +77,12 @@ pub struct Checker {
     /// Per link: a sphere (centre in the link frame, radius) containing its capsules, and the
     /// range of its capsules in `capsules` — a cheap bound tested before exact distances.
     link_spheres: Vec<(Point3<f64>, f64, usize, usize)>,
-    /// Capsule index pairs to check for self-collision.
+    /// Capsule index pairs to check for self-collision (the exhaustive reference).
     self_pairs: Vec<(u16, u16)>,
+    /// Pairs of `link_spheres` indices whose links are checked for self-collision.
+    self_link_pairs: Vec<(u16, u16)>,
+    /// World centres of `link_spheres` at the last placed configuration.
+    centres: Vec<Point3<f64>>,
     /// The base gripper's group and the pole it holds (the one exclusion).
     base_group: usize,
     held_pole: usize,
@@ -141,6 +145,18 @@ impl Checker {
                 }
             }
         }
+        let mut self_link_pairs = Vec::new();
+        for a in 0..link_spheres.len() {
+            for b in a + 1..link_spheres.len() {
+                let (ga, gb) = (
+                    capsules[link_spheres[a].2].group,
+                    capsules[link_spheres[b].2].group,
+                );
+                if !robot.groups_adjacent(ga, gb) {
+                    self_link_pairs.push((a as u16, b as u16));
+                }
+            }
+        }
         // Extent of the swinging gripper's capsules beyond its grasp origin.
         let swing = robot.grasp_link(base.other());
         let swing_group = robot.links[swing].group;
@@ -184,8 +200,10 @@ impl Checker {
             base_frame,
             poles,
             capsules,
+            centres: vec![Point3::origin(); link_spheres.len()],
             link_spheres,
             self_pairs,
+            self_link_pairs,
             base_group,
             held_pole: foothold.pole,
             n_links: robot.links.len(),
@@ -207,41 +225,72 @@ impl Checker {
         for (w, c) in self.world_caps.iter_mut().zip(&self.capsules) {
             *w = c.local.transformed(&self.poses[c.link]);
         }
+        for (c, &(centre, _, start, _)) in self.centres.iter_mut().zip(&self.link_spheres) {
+            *c = self.poses[self.capsules[start].link] * centre;
+        }
     }
 
     /// Algorithm 1 (fixed): whether configuration `q` is in collision, with early exit.
     /// A link whose bounding sphere is clear of a pole segment skips its capsules' exact
     /// segment–segment distances for that pole.
     pub fn in_collision(&mut self, robot: &Robot, q: &[f64]) -> bool {
+        self.clearance_above(robot, q, 0.0).is_none()
+    }
+
+    /// The configuration's clearance (smallest distance minus radii over every checked pair)
+    /// capped at `cap`, or `None` when it is below the margin (a collision). Links whose
+    /// bounding spheres are farther than the best so far are skipped, so in open space this
+    /// costs little more than the spheres; with `cap = 0` it is the early-exit check.
+    pub fn clearance_above(&mut self, robot: &Robot, q: &[f64], cap: f64) -> Option<f64> {
         self.place(robot, q);
-        for &(centre, radius, start, end) in &self.link_spheres {
-            let link = self.capsules[start].link;
-            let c = self.poses[link] * centre;
+        let mut best = cap.max(self.margin);
+        let margin = self.margin;
+        for (k, &(_, radius, start, end)) in self.link_spheres.iter().enumerate() {
+            let c = self.centres[k];
             let group = self.capsules[start].group;
             for p in &self.poles {
                 if group == self.base_group && p.pole == self.held_pole {
                     continue;
                 }
-                let r = radius + p.radius + self.margin;
+                let r = radius + p.radius + best;
                 if point_segment_distance_squared(&c, &p.a, &p.b) >= r * r {
                     continue;
                 }
                 for w in &self.world_caps[start..end] {
-                    let r = w.radius + p.radius + self.margin;
-                    if segment_distance_squared(&w.a, &w.b, &p.a, &p.b) < r * r {
-                        return true;
+                    let r = w.radius + p.radius + best;
+                    let d2 = segment_distance_squared(&w.a, &w.b, &p.a, &p.b);
+                    if d2 < r * r {
+                        best = d2.sqrt() - w.radius - p.radius;
+                        if best < margin {
+                            return None;
+                        }
                     }
                 }
             }
         }
-        for &(i, j) in &self.self_pairs {
-            let (a, b) = (&self.world_caps[i as usize], &self.world_caps[j as usize]);
-            let r = a.radius + b.radius + self.margin;
-            if segment_distance_squared(&a.a, &a.b, &b.a, &b.b) < r * r {
-                return true;
+        for &(a, b) in &self.self_link_pairs {
+            let (sa, sb) = (
+                &self.link_spheres[a as usize],
+                &self.link_spheres[b as usize],
+            );
+            let r = sa.1 + sb.1 + best;
+            if (self.centres[a as usize] - self.centres[b as usize]).norm_squared() >= r * r {
+                continue;
+            }
+            for x in &self.world_caps[sa.2..sa.3] {
+                for y in &self.world_caps[sb.2..sb.3] {
+                    let r = x.radius + y.radius + best;
+                    let d2 = segment_distance_squared(&x.a, &x.b, &y.a, &y.b);
+                    if d2 < r * r {
+                        best = d2.sqrt() - x.radius - y.radius;
+                        if best < margin {
+                            return None;
+                        }
+                    }
+                }
             }
         }
-        false
+        Some(best.min(cap.max(margin)))
     }
 
     /// Smallest clearance (distance minus radii, margin not subtracted) over every checked

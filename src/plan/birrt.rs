@@ -18,6 +18,9 @@ use crate::robot::MAX_DOF;
 pub struct BiRrtConfig {
     /// Max nodes in the two trees together.
     pub max_nodes: usize,
+    /// Max main-loop iterations of one attempt: a deterministic bound on the work (the time
+    /// limit is only a safety net, since hitting it makes the outcome depend on the machine).
+    pub max_iterations: u64,
     pub time_limit: Duration,
     /// Probability of sampling the other tree's root.
     pub goal_bias: f64,
@@ -29,7 +32,8 @@ impl Default for BiRrtConfig {
     fn default() -> Self {
         BiRrtConfig {
             max_nodes: 500,
-            time_limit: Duration::from_secs(5),
+            max_iterations: 5_000,
+            time_limit: Duration::from_secs(30),
             goal_bias: 0.05,
             range: 0.08,
         }
@@ -123,6 +127,7 @@ pub struct BiRrtStats {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BiRrtFailure {
     NodeLimit,
+    IterationLimit,
     TimeLimit,
 }
 
@@ -217,6 +222,9 @@ pub fn plan<R: Rng>(
         stats.sampling_time_s = sampling.as_secs_f64();
         if nodes >= cfg.max_nodes {
             return Err((BiRrtFailure::NodeLimit, stats));
+        }
+        if stats.iterations >= cfg.max_iterations {
+            return Err((BiRrtFailure::IterationLimit, stats));
         }
         if t0.elapsed() > cfg.time_limit {
             return Err((BiRrtFailure::TimeLimit, stats));

@@ -4,11 +4,13 @@
 //! neighbour (no jump between IK branches) and the collision model is free. An edge is
 //! interpolated in its own space at most `task_step` metres / `angle_step` radians apart
 //! (the paper's 40 mm), each intermediate state solved by IK nearest the previous one with
-//! at most `max_joint_jump` of motion per joint; the resulting joint polyline is what the
-//! robot executes, and it is collision-checked at points no more than `sweep` metres of
-//! motion apart, in bisection order so that collisions are found early. With a safety
-//! margin m and sweep ≤ 2m, two free checks bound the clearance of everything between them
-//! from below by m − sweep/2 ≥ 0.
+//! at most `max_joint_jump` of motion per joint. Where that straight task-space line leaves
+//! the workspace or crosses a singularity, the edge becomes a straight joint-space segment
+//! to the target's IK solution nearest the start (`joint_fallback`). The resulting joint
+//! polyline is what the robot executes; it is collision-checked by conservative
+//! advancement, so that no robot point moves between two checks further than the
+//! clearances allow (never more than `sweep` = 2 × margin near obstacles): the motion is
+//! proven free in the capsule model, not only at samples.
 
 use std::time::{Duration, Instant};
 
@@ -30,6 +32,8 @@ pub struct MotionConfig {
     pub max_joint_jump: f64,
     /// Max motion of any robot point between two collision checks (m).
     pub sweep: f64,
+    /// Fall back to a joint-space segment where task-space interpolation fails.
+    pub joint_fallback: bool,
 }
 
 impl Default for MotionConfig {
@@ -39,6 +43,7 @@ impl Default for MotionConfig {
             angle_step: 4f64.to_radians(),
             max_joint_jump: 5f64.to_radians(),
             sweep: 0.01,
+            joint_fallback: true,
         }
     }
 }
@@ -48,6 +53,15 @@ impl Default for MotionConfig {
 pub struct MotionStats {
     pub state_checks: u64,
     pub ik_calls: u64,
+    /// Task-space interpolations that failed because IK had no solution within limits.
+    pub edges_unreachable: u64,
+    /// Task-space interpolations that failed because the IK branch jumped (or the 5D
+    /// approach sign flipped).
+    pub edges_branch_jump: u64,
+    /// Edges rejected by the collision model.
+    pub edges_colliding: u64,
+    /// Edges whose task-space interpolation failed and that were joint-space segments instead.
+    pub joint_fallbacks: u64,
     #[serde(skip)]
     pub ik_time: Duration,
     #[serde(skip)]
@@ -66,7 +80,6 @@ pub struct Motion<'a> {
     shoulder: Point3<f64>,
     ik: IkSolutions,
     waypoints: Vec<[f64; MAX_DOF]>,
-    check_points: Vec<(u32, f64)>,
     /// Measure IK and collision time (costs two clock reads per call).
     pub timed: bool,
 }
@@ -90,7 +103,6 @@ impl<'a> Motion<'a> {
             base,
             ik: IkSolutions::default(),
             waypoints: Vec::new(),
-            check_points: Vec::new(),
             timed: false,
         }
     }
@@ -221,20 +233,50 @@ impl<'a> Motion<'a> {
         self.waypoints.clear();
         self.waypoints.push(from.q);
         let mut prev = *from;
+        let mut chained = true;
         for i in 1..=k {
             let s1 = i as f64 / k as f64;
             let s0 = (i - 1) as f64 / k as f64;
-            prev = self.refine(from, to, s0, s1, &prev, 0)?;
-        }
-        // The exact end: a task target with a full frame must be reached on the same branch.
-        if let (Target::Pose { rot: Some(r), .. }, RobotKind::Climbot5D) =
-            (to, self.space.robot_kind)
-        {
-            if prev.rot.angle_to(r) > 1e-6 {
-                return None;
+            match self.refine(from, to, s0, s1, &prev, 0) {
+                Some(st) => prev = st,
+                None => {
+                    chained = false;
+                    break;
+                }
             }
         }
+        // The exact end: a task target with a full frame must be reached on the same branch.
+        if let (true, Target::Pose { rot: Some(r), .. }, RobotKind::Climbot5D) =
+            (chained, to, self.space.robot_kind)
+        {
+            if prev.rot.angle_to(r) > 1e-6 {
+                self.stats.edges_branch_jump += 1;
+                chained = false;
+            }
+        }
+        if !chained {
+            // Where the straight task-space line leaves the workspace or crosses a singularity
+            // (the IK branch would jump), reach the target on the IK branch nearest the start
+            // by a straight joint-space segment instead: continuous, and checked the same way.
+            if !self.cfg.joint_fallback || matches!(to, Target::Joints(_)) {
+                return None;
+            }
+            let st = self.realize(to, from)?;
+            if let (Target::Pose { rot: Some(r), .. }, RobotKind::Climbot5D) =
+                (to, self.space.robot_kind)
+            {
+                if st.rot.angle_to(r) > 1e-6 {
+                    return None;
+                }
+            }
+            self.waypoints.clear();
+            self.waypoints.push(from.q);
+            self.waypoints.push(st.q);
+            self.stats.joint_fallbacks += 1;
+            prev = st;
+        }
         if !self.polyline_free() {
+            self.stats.edges_colliding += 1;
             return None;
         }
         out.extend_from_slice(&self.waypoints[1..]);
@@ -252,12 +294,16 @@ impl<'a> Motion<'a> {
         depth: u32,
     ) -> Option<State> {
         let t = self.space.interpolate(from, to, s1);
-        let st = self.realize(&t, prev)?;
+        let Some(st) = self.realize(&t, prev) else {
+            self.stats.edges_unreachable += 1;
+            return None;
+        };
         if jump(&st.q, &prev.q, self.space.dof) <= self.cfg.max_joint_jump {
             self.waypoints.push(st.q);
             return Some(st);
         }
         if depth >= 4 || matches!(to, Target::Joints(_)) {
+            self.stats.edges_branch_jump += 1;
             return None;
         }
         let mid = 0.5 * (s0 + s1);
@@ -265,60 +311,85 @@ impl<'a> Motion<'a> {
         self.refine(from, to, mid, s1, &m, depth + 1)
     }
 
-    /// Checks the joint polyline in `self.waypoints` (its first point is known valid).
+    /// Checks the joint polyline in `self.waypoints` (its first point is known valid):
+    /// the end and the middle first (where collisions are likely), then conservative
+    /// advancement from the start. A check with clearance c ≥ margin m lets the next check be
+    /// c + m of sweep further on: if that one is free too (clearance ≥ m), every point
+    /// between has clearance ≥ (c + m − (c + m))/2 = 0. In open space steps are long; near
+    /// obstacles they shrink to 2m (the fixed resolution `sweep`, never coarser).
     fn polyline_free(&mut self) -> bool {
-        self.check_points.clear();
-        for i in 1..self.waypoints.len() {
-            let m = (self.sweep_bound(&self.waypoints[i - 1], &self.waypoints[i]) / self.cfg.sweep)
-                .ceil()
-                .max(1.0) as usize;
-            for j in 1..=m {
-                self.check_points
-                    .push(((i - 1) as u32, j as f64 / m as f64));
-            }
+        let n = self.waypoints.len();
+        if n < 2 {
+            return true;
         }
-        let n = self.check_points.len();
-        // Bisection (van der Corput) order: the end first, then halves, quarters, ...
-        let mut order_bits = 0;
-        while (1usize << order_bits) < n {
-            order_bits += 1;
-        }
-        let mut visited = 0;
-        let last = n - 1;
-        if !self.check_index(last) {
+        let seg_sweep: Vec<f64> = (1..n)
+            .map(|i| self.sweep_bound(&self.waypoints[i - 1], &self.waypoints[i]))
+            .collect();
+        let total: f64 = seg_sweep.iter().sum();
+        let last = self.waypoints[n - 1];
+        if !self.collision_free(&last[..self.space.dof]) {
             return false;
         }
-        visited += 1;
-        let total = 1usize << order_bits;
-        for r in 0..total {
-            let idx = reverse_bits(r, order_bits);
-            if idx >= last {
-                continue;
-            }
-            if !self.check_index(idx) {
+        if total > self.cfg.sweep {
+            let mid = self.point_at(&seg_sweep, 0.5 * total);
+            if !self.collision_free(&mid[..self.space.dof]) {
                 return false;
             }
-            visited += 1;
         }
-        debug_assert_eq!(visited, n);
-        true
+        let cap = 0.25;
+        let first = self.waypoints[0];
+        let Some(mut c) = self.clearance(&first, cap) else {
+            return false;
+        };
+        let mut travelled = 0.0;
+        loop {
+            // Never coarser than the fixed resolution `sweep` = 2m allows.
+            let step = (c + self.checker.margin).max(self.cfg.sweep);
+            travelled += step;
+            if travelled >= total {
+                return true;
+            }
+            let q = self.point_at(&seg_sweep, travelled);
+            match self.clearance(&q, cap) {
+                Some(next) => c = next,
+                None => return false,
+            }
+        }
     }
 
-    fn check_index(&mut self, idx: usize) -> bool {
-        let (seg, f) = self.check_points[idx];
-        let (a, b) = (
-            self.waypoints[seg as usize],
-            self.waypoints[seg as usize + 1],
-        );
-        let mut q = [0.0; MAX_DOF];
-        for j in 0..self.space.dof {
-            q[j] = if f >= 1.0 {
-                b[j]
-            } else {
-                a[j] + (b[j] - a[j]) * f
-            };
+    /// The configuration `d` metres of sweep along the waypoint polyline.
+    fn point_at(&self, seg_sweep: &[f64], mut d: f64) -> [f64; MAX_DOF] {
+        for (i, s) in seg_sweep.iter().enumerate() {
+            if d <= *s || i + 1 == seg_sweep.len() {
+                let f = if *s > 0.0 {
+                    (d / s).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                let (a, b) = (self.waypoints[i], self.waypoints[i + 1]);
+                let mut q = [0.0; MAX_DOF];
+                for j in 0..self.space.dof {
+                    q[j] = a[j] + (b[j] - a[j]) * f;
+                }
+                return q;
+            }
+            d -= s;
         }
-        self.collision_free(&q[..self.space.dof])
+        self.waypoints[self.waypoints.len() - 1]
+    }
+
+    /// Clearance of one configuration capped at `cap` (counts as a state check); `None`
+    /// when in collision.
+    fn clearance(&mut self, q: &[f64; MAX_DOF], cap: f64) -> Option<f64> {
+        let t0 = self.timed.then(Instant::now);
+        let c = self
+            .checker
+            .clearance_above(self.robot, &q[..self.space.dof], cap);
+        self.stats.state_checks += 1;
+        if let Some(t0) = t0 {
+            self.stats.collision_time += t0.elapsed();
+        }
+        c
     }
 
     /// Validates an arbitrary joint polyline (its first point included).
@@ -333,11 +404,4 @@ impl<'a> Motion<'a> {
         self.waypoints.extend_from_slice(path);
         path.len() < 2 || self.polyline_free()
     }
-}
-
-fn reverse_bits(x: usize, bits: u32) -> usize {
-    if bits == 0 {
-        return 0;
-    }
-    x.reverse_bits() >> (usize::BITS - bits)
 }

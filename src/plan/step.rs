@@ -112,13 +112,18 @@ pub enum PlanError {
     )]
     RetreatBlocked { step: String, what: &'static str },
     #[error(
-        "step \"{step}\": no path found ({reason} after {iterations} iterations, {nodes} tree nodes)"
+        "step \"{step}\": no path found ({reason} after {iterations} iterations, {nodes} tree nodes; \
+         task-space interpolation failed {unreachable}× unreachable, {branch_jumps}× IK branch jump; \
+         {colliding} edges colliding)"
     )]
     NoPath {
         step: String,
         reason: &'static str,
         iterations: u64,
         nodes: u64,
+        unreachable: u64,
+        branch_jumps: u64,
+        colliding: u64,
     },
     #[error("step \"{step}\": internal error: {message}")]
     Internal { step: String, message: String },
@@ -337,6 +342,7 @@ pub fn plan_step<R: Rng>(
     let Some((i, j, result)) = found else {
         let reason = match failure {
             BiRrtFailure::NodeLimit => "node limit reached",
+            BiRrtFailure::IterationLimit => "iteration limit reached",
             BiRrtFailure::TimeLimit => "time limit reached",
         };
         return Err(PlanError::NoPath {
@@ -344,6 +350,9 @@ pub fn plan_step<R: Rng>(
             reason,
             iterations: total.iterations,
             nodes: total.tree_nodes,
+            unreachable: motion.stats.edges_unreachable,
+            branch_jumps: motion.stats.edges_branch_jump,
+            colliding: motion.stats.edges_colliding,
         });
     };
     let planning_done = Instant::now();
