@@ -163,6 +163,7 @@ fn one_run_climb_keeps_every_link_within_2_mm_across_switches_with_zero_contacts
 #[test]
 fn both_climbs_plan_and_verify_in_one_run_with_zero_contacts_for_10_seeds() {
     let dir = tempfile::tempdir().unwrap();
+    let mut failures = Vec::new();
     for name in CLIMBS {
         let (world, robot) = load(name);
         let mut plan_failures = Vec::new();
@@ -174,16 +175,28 @@ fn both_climbs_plan_and_verify_in_one_run_with_zero_contacts_for_10_seeds() {
             };
             let r = simulate(&world, &robot, &plan);
             worst_jump = worst_jump.max(r.max_switch_jump_m);
-            assert_eq!(r.contacts, 0, "{name} seed {seed}: contacts");
-            assert!(r.pass, "{name} seed {seed}: {r:?}");
+            if !r.pass || r.contacts > 0 {
+                let at = r.steps.iter().find(|s| !s.pass).map(|s| s.step.clone());
+                failures.push(format!(
+                    "{name} seed {seed}: {} contact pairs, {} of {} steps run, first failing {at:?}",
+                    r.contacts,
+                    r.steps.len(),
+                    plan.steps.len()
+                ));
+            }
         }
         println!(
-            "{name}: {} of {SEEDS} seeds planned and passed (planning failures: {plan_failures:?}), worst switch jump {:.3} mm",
+            "{name}: {} of {SEEDS} seeds planned (planning failures: {plan_failures:?}), worst switch jump {:.3} mm",
             SEEDS as usize - plan_failures.len(),
             worst_jump * 1e3
         );
-        assert!(plan_failures.len() <= 1, "{name}: {plan_failures:?}");
+        if plan_failures.len() > 1 {
+            failures.push(format!(
+                "{name}: planning failed for seeds {plan_failures:?}"
+            ));
+        }
     }
+    assert!(failures.is_empty(), "{failures:#?}");
 }
 
 #[test]
