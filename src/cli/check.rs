@@ -6,7 +6,7 @@ use anyhow::Result;
 use serde_json::json;
 
 use super::{load, print_json};
-use trussclimb::collision::{Checker, DEFAULT_MARGIN};
+use trussclimb::collision::{Checker, DEFAULT_MARGIN, Hit};
 
 pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
     let (world, robot) = load(world)?;
@@ -27,15 +27,24 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
                 .iter()
                 .filter(|q| !checker.in_collision(&robot, q))
                 .count();
+            // The best IK solution's clearance and the pair that limits it.
             let best = sols
                 .iter()
-                .map(|q| checker.clearance(&robot, q).0)
-                .fold(f64::NEG_INFINITY, f64::max);
+                .map(|q| checker.clearance(&robot, q))
+                .max_by(|a, b| a.0.total_cmp(&b.0));
+            let pair = match best.as_ref().and_then(|b| b.1.as_ref()) {
+                Some(Hit::Pole { link, pole, .. }) => format!("{} vs pole {}", robot.links[*link].name, world.poles[*pole].id),
+                Some(Hit::SelfContact { link_a, link_b, .. }) => {
+                    format!("{} vs {}", robot.links[*link_a].name, robot.links[*link_b].name)
+                }
+                None => String::new(),
+            };
+            let best = best.map(|b| b.0);
             if free == 0 {
                 step_ok = false;
             }
             ends.push(json!({"end": end, "foothold": world.footholds[fh].id, "ik_solutions": sols.len(),
-                "collision_free": free, "best_clearance_m": if sols.is_empty() { None } else { Some(best) }}));
+                "collision_free": free, "best_clearance_m": best, "closest_pair": pair}));
         }
         all_ok &= step_ok;
         steps.push(json!({"id": s.id, "base": world.footholds[s.base].id, "base_gripper": s.base_gripper.name(),
@@ -71,7 +80,7 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
                         e["collision_free"],
                         e["best_clearance_m"]
                             .as_f64()
-                            .map(|c| format!("{:.1} mm", c * 1e3))
+                            .map(|c| format!("{:.1} mm ({})", c * 1e3, e["closest_pair"].as_str().unwrap_or("")))
                             .unwrap_or("-".into())
                     )
                 })

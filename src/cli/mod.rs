@@ -156,10 +156,12 @@ pub enum BenchSpace {
 
 impl PlannerArgs {
     pub fn options(&self) -> Result<PlanOptions> {
-        let mut o = PlanOptions::default();
-        o.space = match self.space {
-            SpaceArg::Task => SpaceKind::Task,
-            SpaceArg::Joint => SpaceKind::Joint,
+        let mut o = PlanOptions {
+            space: match self.space {
+                SpaceArg::Task => SpaceKind::Task,
+                SpaceArg::Joint => SpaceKind::Joint,
+            },
+            ..PlanOptions::default()
         };
         if self.max_nodes < 2 {
             bail!("--max-nodes must be at least 2");

@@ -95,11 +95,10 @@ impl Recording {
         if self.error.is_some() {
             return;
         }
-        if let Some(r) = self.rec.as_mut() {
-            if let Err(e) = f(r) {
+        if let Some(r) = self.rec.as_mut()
+            && let Err(e) = f(r) {
                 self.error = Some(anyhow::Error::new(e));
             }
-        }
     }
 
     /// Whether recording stopped (Ctrl-C or a write error).

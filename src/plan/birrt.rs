@@ -169,15 +169,14 @@ impl Grower<'_, '_> {
         let Some(mut st) = self.motion.edge(&from, &goal, &mut self.scratch) else {
             return Extend::Trapped;
         };
-        if reach {
-            if let Some(q) = exact_q {
+        if reach
+            && let Some(q) = exact_q {
                 let dof = self.motion.space.dof;
                 if (0..dof).any(|k| (st.q[k] - q[k]).abs() > 1e-6) {
                     return Extend::Trapped;
                 }
                 st.q = *q;
             }
-        }
         let edge_start = tree.edges.len() as u32;
         tree.edges.extend_from_slice(&self.scratch);
         tree.nodes.push(Node {

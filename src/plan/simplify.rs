@@ -33,13 +33,12 @@ pub fn shortcut(motion: &mut Motion<'_>, vertices: &[State]) -> Shortcut {
         for j in (i + 2..vertices.len()).rev() {
             buf.clear();
             let t = motion.space.target_of(&vertices[j]);
-            if let Some(st) = motion.edge(&vertices[i], &t, &mut buf) {
-                if same_q(&st.q, &vertices[j].q, motion.space.dof) {
+            if let Some(st) = motion.edge(&vertices[i], &t, &mut buf)
+                && same_q(&st.q, &vertices[j].q, motion.space.dof) {
                     next = j;
                     next_path = Some(buf.clone());
                     break;
                 }
-            }
         }
         let path = match next_path {
             Some(p) => p,

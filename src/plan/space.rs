@@ -104,8 +104,8 @@ impl Space {
         match self.kind {
             SpaceKind::Joint => {
                 let mut q = [0.0; MAX_DOF];
-                for i in 0..self.dof {
-                    q[i] = rng.gen_range(self.lower[i]..=self.upper[i]);
+                for (i, v) in q.iter_mut().enumerate().take(self.dof) {
+                    *v = rng.gen_range(self.lower[i]..=self.upper[i]);
                 }
                 Target::Joints(q)
             }

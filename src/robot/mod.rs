@@ -265,8 +265,8 @@ impl Robot {
             group[a.max(b)] = a.min(b);
         }
         let mut adjacent_groups = Vec::new();
-        for i in 0..links.len() {
-            links[i].group = find(&mut group, i);
+        for (i, link) in links.iter_mut().enumerate() {
+            link.group = find(&mut group, i);
         }
         for tj in tree_joints.iter().filter(|t| t.actuated.is_some()) {
             let (a, b) = (links[tj.parent].group, links[tj.child].group);
