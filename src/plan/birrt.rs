@@ -68,11 +68,15 @@ impl Tree {
         }
     }
 
-    /// Joint path from the root to node `i` (root first).
-    fn path_to(&self, mut i: usize) -> Vec<[f64; MAX_DOF]> {
+    /// Joint path from the root to node `i` (root first) and where each tree vertex on it
+    /// sits in that path.
+    fn path_to(&self, mut i: usize) -> (Vec<[f64; MAX_DOF]>, Vec<usize>) {
         let mut rev: Vec<[f64; MAX_DOF]> = Vec::new();
+        let mut marks = Vec::new();
         loop {
             let n = &self.nodes[i];
+            // The node's own configuration is the next one pushed (its edge's last waypoint).
+            marks.push(rev.len());
             if n.parent == u32::MAX {
                 rev.push(n.state.q);
                 break;
@@ -81,8 +85,10 @@ impl Tree {
             rev.extend(e.iter().rev());
             i = n.parent as usize;
         }
+        let len = rev.len();
         rev.reverse();
-        rev
+        let positions = marks.iter().rev().map(|m| len - 1 - m).collect();
+        (rev, positions)
     }
 
     /// States (tree vertices) from the root to node `i`.
@@ -109,6 +115,8 @@ pub struct BiRrtResult {
     pub joint_path: Vec<[f64; MAX_DOF]>,
     /// The tree vertices along the path, start to goal.
     pub vertices: Vec<State>,
+    /// Where each vertex sits in `joint_path`.
+    pub vertex_path_index: Vec<usize>,
     pub stats: BiRrtStats,
     /// Swing-gripper positions of both trees' edges, for recording (`(parent, child)` pairs).
     pub tree_edges: Vec<[nalgebra::Vector3<f64>; 2]>,
@@ -264,9 +272,12 @@ pub fn plan<R: Rng>(
                         } else {
                             (&*tb, &*ta, ib, ia)
                         };
-                        let mut joint_path = start_tree.path_to(is);
-                        let mut back = goal_tree.path_to(ig);
+                        let (mut joint_path, mut vertex_path_index) = start_tree.path_to(is);
+                        let (mut back, back_index) = goal_tree.path_to(ig);
                         back.reverse();
+                        let offset = joint_path.len() - 1;
+                        let last = back.len() - 1;
+                        vertex_path_index.extend(back_index.iter().rev().skip(1).map(|k| offset + last - k));
                         joint_path.extend(back.into_iter().skip(1));
                         let mut vertices = start_tree.states_to(is);
                         let mut vb = goal_tree.states_to(ig);
@@ -281,8 +292,10 @@ pub fn plan<R: Rng>(
                                 tree_edges.push([t.nodes[n.parent as usize].state.p, n.state.p]);
                             }
                         }
+                        debug_assert_eq!(vertex_path_index.len(), vertices.len());
                         return Ok(BiRrtResult {
                             joint_path,
+                            vertex_path_index,
                             vertices,
                             stats,
                             tree_edges,

@@ -21,48 +21,49 @@ pub struct Shortcut {
 }
 
 /// Greedy shortcut: from each kept vertex, jump to the farthest later vertex reachable by a
-/// valid straight edge (in the planning space) that lands on the same joints.
-pub fn shortcut(motion: &mut Motion<'_>, vertices: &[State]) -> Shortcut {
+/// valid straight edge (in the planning space) that lands on the same joints. Where no
+/// shortcut exists, the validated tree edge (`joint_path` between the two vertices, found by
+/// `vertex_path_index`) is kept as it is.
+pub fn shortcut(
+    motion: &mut Motion<'_>,
+    vertices: &[State],
+    joint_path: &[[f64; MAX_DOF]],
+    vertex_path_index: &[usize],
+) -> Shortcut {
     let mut kept = vec![vertices[0]];
-    let mut joint_path = vec![vertices[0].q];
+    let mut out = vec![vertices[0].q];
     let mut i = 0;
     let mut buf = Vec::new();
     while i + 1 < vertices.len() {
-        let mut next = i + 1;
-        let mut next_path: Option<Vec<[f64; MAX_DOF]>> = None;
+        let mut found = None;
         for j in (i + 2..vertices.len()).rev() {
             buf.clear();
             let t = motion.space.target_of(&vertices[j]);
             if let Some(st) = motion.edge(&vertices[i], &t, &mut buf)
-                && same_q(&st.q, &vertices[j].q, motion.space.dof) {
-                    next = j;
-                    next_path = Some(buf.clone());
-                    break;
-                }
+                && same_q(&st.q, &vertices[j].q, motion.space.dof)
+            {
+                found = Some(j);
+                break;
+            }
         }
-        let path = match next_path {
-            Some(p) => p,
+        let next = match found {
+            Some(j) => {
+                out.extend_from_slice(&buf);
+                j
+            }
             None => {
-                buf.clear();
-                let t = motion.space.target_of(&vertices[next]);
-                // The original tree edge is valid; re-derive its waypoints.
-                match motion.edge(&vertices[i], &t, &mut buf) {
-                    Some(_) => buf.clone(),
-                    None => vec![vertices[next].q],
-                }
+                let (a, b) = (vertex_path_index[i], vertex_path_index[i + 1]);
+                out.extend_from_slice(&joint_path[a + 1..=b]);
+                i + 1
             }
         };
-        joint_path.extend(path);
-        if let Some(l) = joint_path.last_mut() {
+        if let Some(l) = out.last_mut() {
             *l = vertices[next].q;
         }
         kept.push(vertices[next]);
         i = next;
     }
-    Shortcut {
-        vertices: kept,
-        joint_path,
-    }
+    Shortcut { vertices: kept, joint_path: out }
 }
 
 fn same_q(a: &[f64; MAX_DOF], b: &[f64; MAX_DOF], dof: usize) -> bool {

@@ -359,7 +359,7 @@ pub fn plan_step<R: Rng>(
 
     // Smoothing: shortcut, then the B-spline (falls back to the shortcut polyline).
     let raw_length_m = tip_length(&motion, &result.joint_path);
-    let sc = simplify::shortcut(&mut motion, &result.vertices);
+    let sc = simplify::shortcut(&mut motion, &result.vertices, &result.joint_path, &result.vertex_path_index);
     let shortcut_length_m = tip_length(&motion, &sc.joint_path);
     let middle = simplify::smooth(&mut motion, &sc).unwrap_or_else(|| sc.joint_path.clone());
     let smoothed_length_m = tip_length(&motion, &middle);
@@ -390,6 +390,22 @@ pub fn plan_step<R: Rng>(
         &tip,
     )
     .map_err(internal)?;
+    // Safety net: the executed sample polyline is re-validated as a whole, so a defect
+    // upstream yields a failed plan, never an unsafe one.
+    let executed: Vec<[f64; MAX_DOF]> = samples
+        .iter()
+        .map(|(_, q)| {
+            let mut a = [0.0; MAX_DOF];
+            a[..dof].copy_from_slice(q);
+            a
+        })
+        .collect();
+    if !motion.joint_path_free(&executed) {
+        return Err(PlanError::Internal {
+            step: req.id.clone(),
+            message: "the final trajectory failed re-validation".into(),
+        });
+    }
     let path_world: Vec<Vector3<f64>> = samples
         .iter()
         .map(|(_, q)| (base_frame * robot.swing_pose(base, q)).translation.vector)
