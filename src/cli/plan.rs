@@ -79,25 +79,10 @@ pub fn requests(world: &World, select: &Select) -> Result<Selection> {
     Ok(Selection { climb: None, reqs })
 }
 
-/// The gait of a step (the paper's footnote 1): inchworm when the base foothold is at an end
-/// of the three footholds, otherwise flipping-over (the swing passes over the base, keeping
-/// its heading) or turning-around (it turns about the base).
+/// The gait of a planning request (see `trussclimb::plan::gait`).
 pub fn gait(world: &World, r: &StepRequest) -> &'static str {
-    let p = |i: usize| world.footholds[i].frame.translation.vector;
-    let (a, b, c) = (p(r.from), p(r.base_foothold), p(r.to));
-    let span = (c - a).norm();
-    if span < (b - a).norm().max((c - b).norm()) {
-        return "inchworm";
-    }
-    let (u, v) = (b - a, c - b);
-    if u.norm() > 1e-9
-        && v.norm() > 1e-9
-        && u.normalize().dot(&v.normalize()) > 45f64.to_radians().cos()
-    {
-        "flipping-over"
-    } else {
-        "turning-around"
-    }
+    let f = |i: usize| world.footholds[i].frame;
+    trussclimb::plan::gait::classify(&f(r.base_foothold), &f(r.from), &f(r.to)).name()
 }
 
 /// Plans every request; in a climb each step starts where the previous one ended (the same

@@ -4,6 +4,7 @@
 //! (`step`) and the plan file (`file`).
 pub mod birrt;
 pub mod file;
+pub mod gait;
 pub mod metric;
 pub mod motion;
 pub mod sampling;
