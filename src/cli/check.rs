@@ -33,9 +33,15 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
                 .map(|q| checker.clearance(&robot, q))
                 .max_by(|a, b| a.0.total_cmp(&b.0));
             let pair = match best.as_ref().and_then(|b| b.1.as_ref()) {
-                Some(Hit::Pole { link, pole, .. }) => format!("{} vs pole {}", robot.links[*link].name, world.poles[*pole].id),
+                Some(Hit::Pole { link, pole, .. }) => format!(
+                    "{} vs pole {}",
+                    robot.links[*link].name, world.poles[*pole].id
+                ),
                 Some(Hit::SelfContact { link_a, link_b, .. }) => {
-                    format!("{} vs {}", robot.links[*link_a].name, robot.links[*link_b].name)
+                    format!(
+                        "{} vs {}",
+                        robot.links[*link_a].name, robot.links[*link_b].name
+                    )
                 }
                 None => String::new(),
             };
@@ -43,8 +49,10 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
             if free == 0 {
                 step_ok = false;
             }
-            ends.push(json!({"end": end, "foothold": world.footholds[fh].id, "ik_solutions": sols.len(),
-                "collision_free": free, "best_clearance_m": best, "closest_pair": pair}));
+            ends.push(
+                json!({"end": end, "foothold": world.footholds[fh].id, "ik_solutions": sols.len(),
+                "collision_free": free, "best_clearance_m": best, "closest_pair": pair}),
+            );
         }
         all_ok &= step_ok;
         steps.push(json!({"id": s.id, "base": world.footholds[s.base].id, "base_gripper": s.base_gripper.name(),
@@ -80,7 +88,11 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
                         e["collision_free"],
                         e["best_clearance_m"]
                             .as_f64()
-                            .map(|c| format!("{:.1} mm ({})", c * 1e3, e["closest_pair"].as_str().unwrap_or("")))
+                            .map(|c| format!(
+                                "{:.1} mm ({})",
+                                c * 1e3,
+                                e["closest_pair"].as_str().unwrap_or("")
+                            ))
                             .unwrap_or("-".into())
                     )
                 })

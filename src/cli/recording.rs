@@ -96,9 +96,10 @@ impl Recording {
             return;
         }
         if let Some(r) = self.rec.as_mut()
-            && let Err(e) = f(r) {
-                self.error = Some(anyhow::Error::new(e));
-            }
+            && let Err(e) = f(r)
+        {
+            self.error = Some(anyhow::Error::new(e));
+        }
     }
 
     /// Whether recording stopped (Ctrl-C or a write error).

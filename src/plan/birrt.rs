@@ -177,14 +177,13 @@ impl Grower<'_, '_> {
         let Some(mut st) = self.motion.edge(&from, &goal, &mut self.scratch) else {
             return Extend::Trapped;
         };
-        if reach
-            && let Some(q) = exact_q {
-                let dof = self.motion.space.dof;
-                if (0..dof).any(|k| (st.q[k] - q[k]).abs() > 1e-6) {
-                    return Extend::Trapped;
-                }
-                st.q = *q;
+        if reach && let Some(q) = exact_q {
+            let dof = self.motion.space.dof;
+            if (0..dof).any(|k| (st.q[k] - q[k]).abs() > 1e-6) {
+                return Extend::Trapped;
             }
+            st.q = *q;
+        }
         let edge_start = tree.edges.len() as u32;
         tree.edges.extend_from_slice(&self.scratch);
         tree.nodes.push(Node {
@@ -277,7 +276,8 @@ pub fn plan<R: Rng>(
                         back.reverse();
                         let offset = joint_path.len() - 1;
                         let last = back.len() - 1;
-                        vertex_path_index.extend(back_index.iter().rev().skip(1).map(|k| offset + last - k));
+                        vertex_path_index
+                            .extend(back_index.iter().rev().skip(1).map(|k| offset + last - k));
                         joint_path.extend(back.into_iter().skip(1));
                         let mut vertices = start_tree.states_to(is);
                         let mut vb = goal_tree.states_to(ig);

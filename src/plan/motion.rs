@@ -248,10 +248,11 @@ impl<'a> Motion<'a> {
         // The exact end: a task target with a full frame must be reached on the same branch.
         if let (true, Target::Pose { rot: Some(r), .. }, RobotKind::Climbot5D) =
             (chained, to, self.space.robot_kind)
-            && prev.rot.angle_to(r) > 1e-6 {
-                self.stats.edges_branch_jump += 1;
-                chained = false;
-            }
+            && prev.rot.angle_to(r) > 1e-6
+        {
+            self.stats.edges_branch_jump += 1;
+            chained = false;
+        }
         if !chained {
             // Where the straight task-space line leaves the workspace or crosses a singularity
             // (the IK branch would jump), reach the target on the IK branch nearest the start
@@ -262,9 +263,10 @@ impl<'a> Motion<'a> {
             let st = self.realize(to, from)?;
             if let (Target::Pose { rot: Some(r), .. }, RobotKind::Climbot5D) =
                 (to, self.space.robot_kind)
-                && st.rot.angle_to(r) > 1e-6 {
-                    return None;
-                }
+                && st.rot.angle_to(r) > 1e-6
+            {
+                return None;
+            }
             self.waypoints.clear();
             self.waypoints.push(from.q);
             self.waypoints.push(st.q);

@@ -63,7 +63,10 @@ pub fn shortcut(
         kept.push(vertices[next]);
         i = next;
     }
-    Shortcut { vertices: kept, joint_path: out }
+    Shortcut {
+        vertices: kept,
+        joint_path: out,
+    }
 }
 
 fn same_q(a: &[f64; MAX_DOF], b: &[f64; MAX_DOF], dof: usize) -> bool {

@@ -359,7 +359,12 @@ pub fn plan_step<R: Rng>(
 
     // Smoothing: shortcut, then the B-spline (falls back to the shortcut polyline).
     let raw_length_m = tip_length(&motion, &result.joint_path);
-    let sc = simplify::shortcut(&mut motion, &result.vertices, &result.joint_path, &result.vertex_path_index);
+    let sc = simplify::shortcut(
+        &mut motion,
+        &result.vertices,
+        &result.joint_path,
+        &result.vertex_path_index,
+    );
     let shortcut_length_m = tip_length(&motion, &sc.joint_path);
     let middle = simplify::smooth(&mut motion, &sc).unwrap_or_else(|| sc.joint_path.clone());
     let smoothed_length_m = tip_length(&motion, &middle);
