@@ -11,7 +11,7 @@ use nalgebra::{Isometry3, Point3};
 
 use super::segment::segment_distance_squared;
 use super::sphere_clip::clip_segment_to_sphere;
-use crate::robot::Robot;
+use crate::robot::{MAX_DOF, Robot};
 use crate::robot::capsule::Capsule;
 use crate::world::{Gripper, World};
 
@@ -83,6 +83,11 @@ pub struct Checker {
     self_link_pairs: Vec<(u16, u16)>,
     /// World centres of `link_spheres` at the last placed configuration.
     centres: Vec<Point3<f64>>,
+    /// Motion bounds, one row per link sphere (vs the poles) then per self link pair: row·|Δq|
+    /// bounds how far that link moves (or the pair's links move relative to each other).
+    rates: Vec<[f64; MAX_DOF]>,
+    /// Clearance lower bounds in the same order as `rates` (`clearances`).
+    clear: Vec<f64>,
     /// The base gripper's group and the pole it holds (the one exclusion).
     base_group: usize,
     held_pole: usize,
@@ -157,6 +162,24 @@ impl Checker {
                 }
             }
         }
+        // Motion bounds: a link moves through the joints between the base and it; two links
+        // move relative to each other through the joints between them (the far one's radii).
+        let per_link = robot.link_joint_radii(base);
+        let mut rates: Vec<[f64; MAX_DOF]> = link_spheres.iter().map(|s| per_link[capsules[s.2].link]).collect();
+        for &(a, b) in &self_link_pairs {
+            let (ra, rb) = (rates[a as usize], rates[b as usize]);
+            // On a chain the far link's joint path contains the near one's.
+            let path_len = |r: &[f64; MAX_DOF]| r.iter().filter(|v| **v > 0.0).count();
+            let far_is_b = path_len(&rb) >= path_len(&ra);
+            let (near, far) = if far_is_b { (ra, rb) } else { (rb, ra) };
+            let mut row = [0.0; MAX_DOF];
+            for j in 0..MAX_DOF {
+                if near[j] == 0.0 {
+                    row[j] = far[j];
+                }
+            }
+            rates.push(row);
+        }
         // Extent of the swinging gripper's capsules beyond its grasp origin.
         let swing = robot.grasp_link(base.other());
         let swing_group = robot.links[swing].group;
@@ -201,6 +224,8 @@ impl Checker {
             poles,
             capsules,
             centres: vec![Point3::origin(); link_spheres.len()],
+            clear: vec![0.0; rates.len()],
+            rates,
             link_spheres,
             self_pairs,
             self_link_pairs,
@@ -291,6 +316,64 @@ impl Checker {
             }
         }
         Some(best.min(cap.max(margin)))
+    }
+
+    /// Motion bounds of `clearances`' entries (see `rates`).
+    pub fn rates(&self) -> &[[f64; MAX_DOF]] {
+        &self.rates
+    }
+
+    /// Lower bounds of the clearance of every link against the poles and of every self link
+    /// pair, capped at `cap`, in the order of `rates()`; `None` when in collision. Bounds from
+    /// the links' spheres stand in for exact distances when they already exceed the cap.
+    pub fn clearances(&mut self, robot: &Robot, q: &[f64], cap: f64) -> Option<&[f64]> {
+        self.place(robot, q);
+        let margin = self.margin;
+        let n = self.link_spheres.len();
+        for (k, &(_, radius, start, end)) in self.link_spheres.iter().enumerate() {
+            let c = self.centres[k];
+            let group = self.capsules[start].group;
+            let mut best = cap;
+            for p in &self.poles {
+                if group == self.base_group && p.pole == self.held_pole {
+                    continue;
+                }
+                let r = radius + p.radius + best;
+                if point_segment_distance_squared(&c, &p.a, &p.b) >= r * r {
+                    continue;
+                }
+                for w in &self.world_caps[start..end] {
+                    let d = segment_distance_squared(&w.a, &w.b, &p.a, &p.b).sqrt() - w.radius - p.radius;
+                    if d < best {
+                        best = d;
+                        if best < margin {
+                            return None;
+                        }
+                    }
+                }
+            }
+            self.clear[k] = best;
+        }
+        for (i, &(a, b)) in self.self_link_pairs.iter().enumerate() {
+            let (sa, sb) = (&self.link_spheres[a as usize], &self.link_spheres[b as usize]);
+            let lb = (self.centres[a as usize] - self.centres[b as usize]).norm() - sa.1 - sb.1;
+            let mut best = cap;
+            if lb < cap {
+                for x in &self.world_caps[sa.2..sa.3] {
+                    for y in &self.world_caps[sb.2..sb.3] {
+                        let d = segment_distance_squared(&x.a, &x.b, &y.a, &y.b).sqrt() - x.radius - y.radius;
+                        if d < best {
+                            best = d;
+                            if best < margin {
+                                return None;
+                            }
+                        }
+                    }
+                }
+            }
+            self.clear[n + i] = best;
+        }
+        Some(&self.clear)
     }
 
     /// Smallest clearance (distance minus radii, margin not subtracted) over every checked

@@ -80,6 +80,7 @@ pub struct Motion<'a> {
     shoulder: Point3<f64>,
     ik: IkSolutions,
     waypoints: Vec<[f64; MAX_DOF]>,
+    budgets: Vec<f64>,
     /// Measure IK and collision time (costs two clock reads per call).
     pub timed: bool,
 }
@@ -103,6 +104,7 @@ impl<'a> Motion<'a> {
             base,
             ik: IkSolutions::default(),
             waypoints: Vec::new(),
+            budgets: Vec::new(),
             timed: false,
         }
     }
@@ -311,10 +313,11 @@ impl<'a> Motion<'a> {
 
     /// Checks the joint polyline in `self.waypoints` (its first point is known valid):
     /// the end and the middle first (where collisions are likely), then conservative
-    /// advancement from the start. A check with clearance c ≥ margin m lets the next check be
-    /// c + m of sweep further on: if that one is free too (clearance ≥ m), every point
-    /// between has clearance ≥ (c + m − (c + m))/2 = 0. In open space steps are long; near
-    /// obstacles they shrink to 2m (the fixed resolution `sweep`, never coarser).
+    /// advancement from the start. For every link (against the poles) and every self pair,
+    /// a check with clearance c ≥ margin m lets the next check be where that link (pair) has
+    /// moved c + m, bounded by its own joints' radii (`Checker::rates`): if the next check is
+    /// free too (clearance ≥ m), every point between has clearance ≥ (c + m − (c + m))/2 = 0.
+    /// In open space steps are long; near obstacles they shrink to 2m of motion.
     fn polyline_free(&mut self) -> bool {
         let n = self.waypoints.len();
         if n < 2 {
@@ -334,25 +337,70 @@ impl<'a> Motion<'a> {
                 return false;
             }
         }
+        // Conservative advancement with a budget per link (vs the poles) and per self pair:
+        // each may move c + m before the next check, at the rate its own joints give it.
         let cap = 0.25;
         let first = self.waypoints[0];
-        let Some(mut c) = self.clearance(&first, cap) else {
+        if !self.refill_budgets(&first, cap) {
             return false;
-        };
-        let mut travelled = 0.0;
+        }
+        let (mut seg, mut f) = (0usize, 0.0f64);
         loop {
-            // Never coarser than the fixed resolution `sweep` = 2m allows.
-            let step = (c + self.checker.margin).max(self.cfg.sweep);
-            travelled += step;
-            if travelled >= total {
-                return true;
+            // Walk along the polyline until some budget runs out.
+            loop {
+                let (a, b) = (self.waypoints[seg], self.waypoints[seg + 1]);
+                let rates = self.checker.rates();
+                let mut df = f64::INFINITY;
+                for (k, row) in rates.iter().enumerate() {
+                    let rate: f64 = (0..self.space.dof).map(|j| (b[j] - a[j]).abs() * row[j]).sum();
+                    if rate > 0.0 {
+                        df = df.min(self.budgets[k] / rate);
+                    }
+                }
+                if f + df >= 1.0 {
+                    let used = 1.0 - f;
+                    for (k, row) in rates.iter().enumerate() {
+                        let rate: f64 = (0..self.space.dof).map(|j| (b[j] - a[j]).abs() * row[j]).sum();
+                        self.budgets[k] -= used * rate;
+                    }
+                    seg += 1;
+                    f = 0.0;
+                    if seg + 1 == n {
+                        return true; // the end was checked first
+                    }
+                } else {
+                    f += df;
+                    break;
+                }
             }
-            let q = self.point_at(&seg_sweep, travelled);
-            match self.clearance(&q, cap) {
-                Some(next) => c = next,
-                None => return false,
+            let (a, b) = (self.waypoints[seg], self.waypoints[seg + 1]);
+            let mut q = [0.0; MAX_DOF];
+            for j in 0..self.space.dof {
+                q[j] = a[j] + (b[j] - a[j]) * f;
+            }
+            if !self.refill_budgets(&q, cap) {
+                return false;
             }
         }
+    }
+
+    /// Checks `q` and sets every budget to its clearance plus the margin; false on collision.
+    fn refill_budgets(&mut self, q: &[f64; MAX_DOF], cap: f64) -> bool {
+        let t0 = self.timed.then(Instant::now);
+        let margin = self.checker.margin;
+        let free = match self.checker.clearances(self.robot, &q[..self.space.dof], cap) {
+            Some(c) => {
+                self.budgets.clear();
+                self.budgets.extend(c.iter().map(|v| v + margin));
+                true
+            }
+            None => false,
+        };
+        self.stats.state_checks += 1;
+        if let Some(t0) = t0 {
+            self.stats.collision_time += t0.elapsed();
+        }
+        free
     }
 
     /// The configuration `d` metres of sweep along the waypoint polyline.
@@ -374,20 +422,6 @@ impl<'a> Motion<'a> {
             d -= s;
         }
         self.waypoints[self.waypoints.len() - 1]
-    }
-
-    /// Clearance of one configuration capped at `cap` (counts as a state check); `None`
-    /// when in collision.
-    fn clearance(&mut self, q: &[f64; MAX_DOF], cap: f64) -> Option<f64> {
-        let t0 = self.timed.then(Instant::now);
-        let c = self
-            .checker
-            .clearance_above(self.robot, &q[..self.space.dof], cap);
-        self.stats.state_checks += 1;
-        if let Some(t0) = t0 {
-            self.stats.collision_time += t0.elapsed();
-        }
-        c
     }
 
     /// Validates an arbitrary joint polyline (its first point included).

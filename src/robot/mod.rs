@@ -371,13 +371,26 @@ impl Robot {
 
     /// For each joint j, a bound R_j on how far any collision-capsule point beyond j (seen
     /// from `base`) can be from j's axis, so a joint move Δq sweeps no point further than
-    /// Σ |Δq_j|·R_j. Measured along the straight zero configuration: chain distance along
-    /// the axis plus the lateral offset bounds the distance in every configuration.
+    /// Σ |Δq_j|·R_j.
     pub fn joint_sweep_radii(&self, base: Gripper) -> [f64; MAX_DOF] {
+        let mut radii = [0.0f64; MAX_DOF];
+        for per_link in self.link_joint_radii(base) {
+            for (r, l) in radii.iter_mut().zip(per_link) {
+                *r = r.max(l);
+            }
+        }
+        radii
+    }
+
+    /// Per link L and joint j: a bound R_j(L) on the distance of L's capsule points from j's
+    /// axis when j lies between the base and L (zero otherwise), so L moves at most
+    /// Σ |Δq_j|·R_j(L). Measured along the straight zero configuration: chain distance along
+    /// the axis plus the lateral offset bounds the distance in every configuration.
+    pub fn link_joint_radii(&self, base: Gripper) -> Vec<[f64; MAX_DOF]> {
         let tree = &self.trees[gi(base)];
         let zero = vec![0.0; self.dof()];
         let poses = self.link_poses(base, &zero);
-        let mut radii = [0.0; MAX_DOF];
+        let mut radii = vec![[0.0; MAX_DOF]; self.links.len()];
         for (link, parent, edge, _) in &tree.order {
             let (joint, pivot) = match edge {
                 tree::Edge::Forward { joint, .. } => (*joint, poses[*link].translation.vector),
@@ -392,8 +405,8 @@ impl Robot {
                     beyond[*l] = true;
                 }
             }
-            let mut r: f64 = 0.0;
             for (i, l) in self.links.iter().enumerate().filter(|(i, _)| beyond[*i]) {
+                let mut r: f64 = 0.0;
                 for c in &l.capsules {
                     let w = c.transformed(&poses[i]);
                     for e in [w.a, w.b] {
@@ -401,8 +414,8 @@ impl Robot {
                         r = r.max(d.z.abs() + (d.x * d.x + d.y * d.y).sqrt() + w.radius);
                     }
                 }
+                radii[i][joint] = r;
             }
-            radii[joint] = r;
         }
         radii
     }
