@@ -259,63 +259,10 @@ impl Checker {
     /// A link whose bounding sphere is clear of a pole segment skips its capsules' exact
     /// segment–segment distances for that pole.
     pub fn in_collision(&mut self, robot: &Robot, q: &[f64]) -> bool {
-        self.clearance_above(robot, q, 0.0).is_none()
-    }
-
-    /// The configuration's clearance (smallest distance minus radii over every checked pair)
-    /// capped at `cap`, or `None` when it is below the margin (a collision). Links whose
-    /// bounding spheres are farther than the best so far are skipped, so in open space this
-    /// costs little more than the spheres; with `cap = 0` it is the early-exit check.
-    pub fn clearance_above(&mut self, robot: &Robot, q: &[f64], cap: f64) -> Option<f64> {
-        self.place(robot, q);
-        let mut best = cap.max(self.margin);
-        let margin = self.margin;
-        for (k, &(_, radius, start, end)) in self.link_spheres.iter().enumerate() {
-            let c = self.centres[k];
-            let group = self.capsules[start].group;
-            for p in &self.poles {
-                if group == self.base_group && p.pole == self.held_pole {
-                    continue;
-                }
-                let r = radius + p.radius + best;
-                if point_segment_distance_squared(&c, &p.a, &p.b) >= r * r {
-                    continue;
-                }
-                for w in &self.world_caps[start..end] {
-                    let r = w.radius + p.radius + best;
-                    let d2 = segment_distance_squared(&w.a, &w.b, &p.a, &p.b);
-                    if d2 < r * r {
-                        best = d2.sqrt() - w.radius - p.radius;
-                        if best < margin {
-                            return None;
-                        }
-                    }
-                }
-            }
-        }
-        for &(a, b) in &self.self_link_pairs {
-            let (sa, sb) = (
-                &self.link_spheres[a as usize],
-                &self.link_spheres[b as usize],
-            );
-            let r = sa.1 + sb.1 + best;
-            if (self.centres[a as usize] - self.centres[b as usize]).norm_squared() >= r * r {
-                continue;
-            }
-            for x in &self.world_caps[sa.2..sa.3] {
-                for y in &self.world_caps[sb.2..sb.3] {
-                    let r = x.radius + y.radius + best;
-                    let d2 = segment_distance_squared(&x.a, &x.b, &y.a, &y.b);
-                    if d2 < r * r {
-                        best = d2.sqrt() - x.radius - y.radius;
-                        if best < margin {
-                            return None;
-                        }
-                    }
-                }
-            }
-        }
-        Some(best.min(cap.max(margin)))
+        // With the cap at the margin every pair whose bound clears the margin is skipped and
+        // the first exact distance below it ends the check.
+        let cap = self.margin;
+        self.clearances(robot, q, cap).is_none()
     }
 
     /// Motion bounds of `clearances`' entries (see `rates`).
