@@ -215,7 +215,7 @@ fn check_trajectory(w: &World, r: &Robot, req: &StepRequest, p: &StepPlan, exact
 }
 
 /// Every step of the world over 200 seeds; the exact parry re-check on 3 seeds per step.
-fn planner_on(world: &str, space: SpaceKind) {
+fn planner_on(world: &str, space: SpaceKind, exact_seeds: u64) {
     let (w, r) = load(world);
     let reqs = requests(&w);
     assert!(reqs.len() >= 2, "{world} has steps");
@@ -237,7 +237,7 @@ fn planner_on(world: &str, space: SpaceKind) {
                 p.smoothed_length_m,
                 p.shortcut_length_m
             );
-            check_trajectory(&w, &r, req, &p, seed < 3);
+            check_trajectory(&w, &r, req, &p, seed < exact_seeds);
         }
         println!(
             "{world} {:?} {}: {ok}/{seeds} planned, mean raw {:.3} m, smoothed {:.3} m",
@@ -261,22 +261,34 @@ fn planner_on(world: &str, space: SpaceKind) {
 
 #[test]
 fn paper_5d_task_space_plans_99_percent_exact_ends_within_limits_and_free_by_parry() {
-    planner_on("paper-5d", SpaceKind::Task);
+    planner_on("paper-5d", SpaceKind::Task, 3);
 }
 
 #[test]
 fn paper_6d_task_space_plans_99_percent_exact_ends_within_limits_and_free_by_parry() {
-    planner_on("paper-6d", SpaceKind::Task);
+    planner_on("paper-6d", SpaceKind::Task, 3);
 }
 
 #[test]
 fn paper_5d_joint_space_plans_99_percent_exact_ends_within_limits_and_free_by_parry() {
-    planner_on("paper-5d", SpaceKind::Joint);
+    planner_on("paper-5d", SpaceKind::Joint, 3);
 }
 
 #[test]
 fn paper_6d_joint_space_plans_99_percent_exact_ends_within_limits_and_free_by_parry() {
-    planner_on("paper-6d", SpaceKind::Joint);
+    planner_on("paper-6d", SpaceKind::Joint, 3);
+}
+
+/// The exact parry re-check of every one of the 200 trajectories per step (slow: run with
+/// `cargo test --release --test planner -- --ignored`).
+#[test]
+#[ignore]
+fn every_planned_trajectory_of_both_paper_worlds_is_free_by_parry_at_1_mm() {
+    for world in ["paper-5d", "paper-6d"] {
+        for space in [SpaceKind::Task, SpaceKind::Joint] {
+            planner_on(world, space, 200);
+        }
+    }
 }
 
 #[test]
