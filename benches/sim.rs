@@ -1,11 +1,12 @@
 //! Cost of one simulated millisecond: the rapier step, the exact clearance, and a whole
-//! verified step (planned swing of 1 s + settling).
+//! verified step (planned swing of 1 s + settling), with an observer (the per-step recorder
+//! data is computed) and without.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use trussclimb::plan::file::Sample;
 use trussclimb::robot::Robot;
-use trussclimb::sim::{SimConfig, Simulation, verify_samples};
+use trussclimb::sim::{SimConfig, Simulation, verify_samples, verify_samples_with};
 use trussclimb::world::{Gripper, World};
 
 fn bench(c: &mut Criterion) {
@@ -34,6 +35,15 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let mut sim = Simulation::new(&robot, &world, Gripper::G1, base, &cfg).unwrap();
             verify_samples(&mut sim, "S", &samples, &target, &|_| false, &mut |_| {}).unwrap()
+        })
+    });
+    group.bench_function("scene_setup", |b| {
+        b.iter(|| Simulation::new(&robot, &world, Gripper::G1, base, &cfg).unwrap())
+    });
+    group.bench_function("verify_1s_plus_settle_unobserved", |b| {
+        b.iter(|| {
+            let mut sim = Simulation::new(&robot, &world, Gripper::G1, base, &cfg).unwrap();
+            verify_samples_with(&mut sim, "S", &samples, &target, &|_| false, None).unwrap()
         })
     });
     group.finish();

@@ -120,6 +120,13 @@ pub fn classify(
     // key (body, other owner) → (min distance, world point, force)
     let mut best: HashMap<(usize, Owner), (f32, Point3<f64>, bool)> = HashMap::new();
     for pair in narrow.contact_pairs() {
+        let force = forced.iter().any(|&(a, b)| {
+            (a, b) == (pair.collider1, pair.collider2) || (b, a) == (pair.collider1, pair.collider2)
+        });
+        // Most pairs are AABB neighbours without a single contact point: skip them cheaply.
+        if !force && pair.manifolds().iter().all(|m| m.points.is_empty()) {
+            continue;
+        }
         let (Some(&o1), Some(&o2)) = (owners.get(&pair.collider1), owners.get(&pair.collider2))
         else {
             continue;
@@ -137,9 +144,6 @@ pub fn classify(
         if exempt {
             continue;
         }
-        let force = forced.iter().any(|&(a, b)| {
-            (a, b) == (pair.collider1, pair.collider2) || (b, a) == (pair.collider1, pair.collider2)
-        });
         let (co1, co2) = (&colliders[pair.collider1], &colliders[pair.collider2]);
         for m in pair.manifolds() {
             for pt in &m.points {

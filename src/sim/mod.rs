@@ -17,7 +17,7 @@ pub mod verify;
 pub use clearance::StepClearance;
 pub use contacts::{Contact, NearMiss, Other};
 pub use scene::{PoleGeom, PoleSection, SimModel, Simulation};
-pub use verify::{StepFrame, VerifyReport, verify_samples, verify_step};
+pub use verify::{StepFrame, VerifyReport, verify_samples, verify_samples_with, verify_step};
 
 use crate::robot::Robot;
 use crate::world::{Gripper, Pole, PoleShape, World};
@@ -42,6 +42,10 @@ pub struct SimConfig {
     /// Pairs whose AABBs are farther apart than this get the AABB gap (a lower bound) instead
     /// of an exact distance, metres.
     pub clearance_margin: f64,
+    /// Below the margin, a pair whose shapes moved by at most this since its last exact
+    /// distance gets that distance minus the motion bound (≤ exact, ≥ exact − tolerance)
+    /// instead of a new query; near contact it is always exact. Metres, 0 = exact each step.
+    pub clearance_tolerance: f64,
     /// Pass threshold on the final grasp-frame position error, metres.
     pub final_position_tol: f64,
     /// Pass threshold on the final grasp-frame orientation error, radians.
@@ -61,6 +65,7 @@ impl Default for SimConfig {
             damping: 6300.0,
             effort_scale: 1.0,
             clearance_margin: 0.05,
+            clearance_tolerance: 2e-4,
             final_position_tol: 2e-3,
             final_orientation_tol: 1f64.to_radians(),
             solver_iterations: 1,
@@ -71,7 +76,12 @@ impl Default for SimConfig {
 impl SimConfig {
     fn validate(&self) -> Result<(), SimError> {
         let positive = [self.dt, self.stiffness, self.effort_scale];
-        let non_negative = [self.settle_s, self.damping, self.clearance_margin];
+        let non_negative = [
+            self.settle_s,
+            self.damping,
+            self.clearance_margin,
+            self.clearance_tolerance,
+        ];
         if positive.iter().any(|v| !(v.is_finite() && *v > 0.0))
             || non_negative.iter().any(|v| !(v.is_finite() && *v >= 0.0))
             || self.solver_iterations == 0

@@ -74,6 +74,21 @@ impl PoleGeom {
     }
 }
 
+/// The base gripper and the pole it holds never form a narrow-phase pair (they are exempt
+/// from contact reporting, and both are fixed): the base is in group 2 only and ignores
+/// group 3, the held pole is in group 3 only and ignores group 2; everything else is in the
+/// default group 1 and sees all.
+const BASE_GRIPPER_GROUPS: InteractionGroups = InteractionGroups::new(
+    Group::GROUP_2,
+    Group::ALL.difference(Group::GROUP_3),
+    InteractionTestMode::And,
+);
+const HELD_POLE_GROUPS: InteractionGroups = InteractionGroups::new(
+    Group::GROUP_3,
+    Group::ALL.difference(Group::GROUP_2),
+    InteractionTestMode::And,
+);
+
 struct JointSlot {
     link_id: usize,
     assembly_id: usize,
@@ -187,6 +202,7 @@ impl Simulation {
                     co.set_active_collision_types(
                         ActiveCollisionTypes::default() | ActiveCollisionTypes::FIXED_FIXED,
                     );
+                    co.set_collision_groups(BASE_GRIPPER_GROUPS);
                 }
                 let local = co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
                 robot_colliders.push((k, co.shared_shape().clone(), local));
@@ -251,9 +267,17 @@ impl Simulation {
         for (p, pole) in poles.iter().enumerate() {
             let (shape, pose) = pole.collider();
             let pose = to_pose(&pose);
-            let h = pipeline
-                .colliders
-                .insert(ColliderBuilder::new(shape.clone()).position(pose).build());
+            let groups = if held_pole == Some(p) {
+                HELD_POLE_GROUPS
+            } else {
+                InteractionGroups::default()
+            };
+            let h = pipeline.colliders.insert(
+                ColliderBuilder::new(shape.clone())
+                    .position(pose)
+                    .collision_groups(groups)
+                    .build(),
+            );
             owners.insert(h, Owner::Pole(p));
             pole_colliders.push((p, shape, pose));
         }
@@ -298,7 +322,8 @@ impl Simulation {
                 .collect::<Vec<_>>(),
             held_pole,
             cfg.clearance_margin,
-        );
+        )
+        .with_tolerance(cfg.clearance_tolerance);
         let mut sim = Simulation {
             pipeline,
             mb_handle,
@@ -488,6 +513,16 @@ impl Simulation {
             .collect()
     }
 
+    /// [`Self::joint_positions`] into `out` (one value per joint).
+    pub fn joint_positions_into(&self, out: &mut [f64]) {
+        let mb = self.multibody();
+        for (o, j) in out.iter_mut().zip(&self.joints) {
+            *o = mb
+                .link(j.link_id)
+                .map_or(0.0, |l| l.joint().coords()[3] as f64);
+        }
+    }
+
     /// Joint velocities, rad/s, plan order.
     pub fn joint_velocities(&self) -> Vec<f64> {
         let v = self.multibody().generalized_velocity();
@@ -559,10 +594,12 @@ impl Simulation {
     pub fn swing_grasp_pose_at(&self, q: &[f64]) -> Result<Isometry3<f64>, SimError> {
         self.check_len(q)?;
         let mb = self.multibody();
-        let now = self.joint_positions();
         let mut disp = vec![0.0f32; mb.ndofs()];
-        for (j, slot) in self.joints.iter().enumerate() {
-            disp[slot.assembly_id] = (q[j] - now[j]) as f32;
+        for (slot, qj) in self.joints.iter().zip(q) {
+            let now = mb
+                .link(slot.link_id)
+                .map_or(0.0, |l| l.joint().coords()[3] as f64);
+            disp[slot.assembly_id] = (qj - now) as f32;
         }
         let (k, off) = &self.links[self.swing_link];
         let link_id = self
@@ -594,12 +631,24 @@ impl Simulation {
     /// Exact parry distances between the URDF collision shapes and the poles at the current
     /// poses (non-adjacent link pairs and link–pole pairs; the held pair excluded).
     pub fn clearance(&self) -> StepClearance {
-        let poses: Vec<Pose> = self
-            .bodies
-            .iter()
-            .map(|b| *self.pipeline.bodies[b.handle].position())
-            .collect();
-        self.clearance.compute(&poses)
+        let mut out = StepClearance::default();
+        self.clearance_into(&mut out);
+        out
+    }
+
+    /// [`Self::clearance`] into `out` (no allocation once `out` has its size).
+    pub fn clearance_into(&self, out: &mut StepClearance) {
+        let bodies = &self.pipeline.bodies;
+        self.clearance.compute_into(
+            self.bodies.iter().map(|b| *bodies[b.handle].position()),
+            out,
+        );
+    }
+
+    /// Exact parry distance queries made by [`Self::clearance`] so far (the other pairs got
+    /// AABB or motion bounds).
+    pub fn exact_clearance_queries(&self) -> usize {
+        self.clearance.exact_queries()
     }
 
     /// Body names, in the order of [`StepClearance::per_body`].

@@ -120,6 +120,14 @@ pub struct VerifyReport {
 /// The plan's motor target at time `t`: linear interpolation between samples, and the
 /// segment's finite-difference velocity as feed-forward (zero after the last sample).
 pub fn plan_target(samples: &[Sample], t: f64) -> (Vec<f64>, Vec<f64>) {
+    let dof = samples.first().map_or(0, |s| s.q.len());
+    let (mut q, mut qd) = (vec![0.0; dof], vec![0.0; dof]);
+    plan_target_into(samples, t, &mut q, &mut qd);
+    (q, qd)
+}
+
+/// [`plan_target`] into `q` and `qd` (each of the samples' length).
+pub fn plan_target_into(samples: &[Sample], t: f64, q: &mut [f64], qd: &mut [f64]) {
     let i = samples.partition_point(|s| s.t <= t);
     if i == 0 || i == samples.len() {
         let s = if i == 0 {
@@ -127,14 +135,17 @@ pub fn plan_target(samples: &[Sample], t: f64) -> (Vec<f64>, Vec<f64>) {
         } else {
             &samples[samples.len() - 1]
         };
-        return (s.q.clone(), vec![0.0; s.q.len()]);
+        q.copy_from_slice(&s.q);
+        qd.fill(0.0);
+        return;
     }
     let (a, b) = (&samples[i - 1], &samples[i]);
     let h = b.t - a.t;
     let u = (t - a.t) / h;
-    let q = a.q.iter().zip(&b.q).map(|(x, y)| x + u * (y - x)).collect();
-    let qd = a.q.iter().zip(&b.q).map(|(x, y)| (y - x) / h).collect();
-    (q, qd)
+    for (j, (x, y)) in a.q.iter().zip(&b.q).enumerate() {
+        q[j] = x + u * (y - x);
+        qd[j] = (y - x) / h;
+    }
 }
 
 fn check_samples(samples: &[Sample], dof: usize) -> Result<(), SimError> {
@@ -169,6 +180,26 @@ pub fn verify_samples(
     planner_in_collision: &dyn Fn(&[f64]) -> bool,
     observer: &mut dyn FnMut(&StepFrame),
 ) -> Result<VerifyReport, SimError> {
+    verify_samples_with(
+        sim,
+        step_id,
+        samples,
+        target,
+        planner_in_collision,
+        Some(observer),
+    )
+}
+
+/// [`verify_samples`] with an optional observer: without one, what only a recorder reads
+/// (joint velocities, motor efforts, link poses) is not computed.
+pub fn verify_samples_with(
+    sim: &mut Simulation,
+    step_id: &str,
+    samples: &[Sample],
+    target: &Isometry3<f64>,
+    planner_in_collision: &dyn Fn(&[f64]) -> bool,
+    mut observer: Option<&mut dyn FnMut(&StepFrame)>,
+) -> Result<VerifyReport, SimError> {
     let dof = sim.joint_positions().len();
     check_samples(samples, dof)?;
     let cfg: SimConfig = sim.config().clone();
@@ -188,11 +219,13 @@ pub fn verify_samples(
     let mut per_pole = vec![f64::INFINITY; sim.pole_ids().len()];
     let mut any_penetration = false;
 
+    let (mut q_t, mut qd_t, mut q) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; dof]);
+    let mut clearance = StepClearance::default();
     for k in 0..n_total {
         let time = (k + 1) as f64 * cfg.dt;
-        let (q_t, qd_t) = plan_target(samples, t0 + time);
+        plan_target_into(samples, t0 + time, &mut q_t, &mut qd_t);
         sim.step(&q_t, &qd_t)?;
-        let q = sim.joint_positions();
+        sim.joint_positions_into(&mut q);
         let err = q
             .iter()
             .zip(&q_t)
@@ -205,7 +238,7 @@ pub fn verify_samples(
         tracking.max_grasp_position_error_m = tracking.max_grasp_position_error_m.max(dp);
         tracking.max_grasp_orientation_error_rad = tracking.max_grasp_orientation_error_rad.max(da);
 
-        let clearance = sim.clearance();
+        sim.clearance_into(&mut clearance);
         for (m, c) in per_body.iter_mut().zip(&clearance.per_body) {
             *m = m.min(*c);
         }
@@ -258,23 +291,25 @@ pub fn verify_samples(
             }
         }
 
-        let qd = sim.joint_velocities();
-        let effort = sim.motor_efforts(&q_t, &qd_t);
-        let poses = sim.link_poses();
-        observer(&StepFrame {
-            time,
-            q_planned: &q_t,
-            q: &q,
-            qd: &qd,
-            effort: &effort,
-            link_names: sim.link_names(),
-            link_poses: &poses,
-            contacts: step_contacts,
-            near_misses: sim.near_misses(),
-            clearance: &clearance,
-            planner_in_collision: planner,
-            settling: k >= n_motion,
-        });
+        if let Some(observer) = observer.as_mut() {
+            let qd = sim.joint_velocities();
+            let effort = sim.motor_efforts(&q_t, &qd_t);
+            let poses = sim.link_poses();
+            observer(&StepFrame {
+                time,
+                q_planned: &q_t,
+                q: &q,
+                qd: &qd,
+                effort: &effort,
+                link_names: sim.link_names(),
+                link_poses: &poses,
+                contacts: step_contacts,
+                near_misses: sim.near_misses(),
+                clearance: &clearance,
+                planner_in_collision: planner,
+                settling: k >= n_motion,
+            });
+        }
     }
 
     let (dp, da) = pose_error(&sim.swing_grasp_pose(), target);
