@@ -177,3 +177,40 @@ fn zero_configuration_stands_straight_with_the_design_lengths() {
         assert!((d.l3 - 0.3).abs() < 1e-12 && (d.l4 - 0.25).abs() < 1e-12);
     }
 }
+
+#[test]
+fn climbot5d_ik_accepts_rounding_off_the_robot_plane_and_every_solution_is_within_1_mm() {
+    let robot = Robot::builtin("climbot5d").unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut tested = 0;
+    while tested < 500 {
+        let q = random_q(&robot, &mut rng);
+        let near_limit = q.iter().zip(&robot.joints).any(|(v, j)| (v - j.lower).min(j.upper - v) < 0.01);
+        if singularity_margin(&robot, &q) < 1e-3 || near_limit {
+            continue;
+        }
+        tested += 1;
+        let t = robot.swing_pose(Gripper::G1, &q);
+        // Shift the target across the robot plane (its normal is ẑ × p), away from the base
+        // axis where the plane's angle is well defined.
+        let p = t.translation.vector;
+        if (p.x * p.x + p.y * p.y).sqrt() < 0.2 {
+            tested -= 1;
+            continue;
+        }
+        let m = Vector3::z().cross(&p).normalize();
+        let off = |d: f64| Isometry3::from_parts((p + m * d).into(), t.rotation);
+        let near = robot.ik_all(Gripper::G1, &off(2e-5));
+        assert!(!near.is_empty(), "a 20 µm rounding must stay reachable");
+        for s in &near {
+            let (dp, _) = pose_error(&robot.swing_pose(Gripper::G1, s), &off(2e-5));
+            assert!(dp < 1e-3);
+        }
+        for d in [5e-3, 5e-2] {
+            for s in robot.ik_all(Gripper::G1, &off(d)) {
+                let (dp, dr) = pose_error(&robot.swing_pose(Gripper::G1, &s), &off(d));
+                assert!(dp < 1e-3 && dr < 5e-3, "accepted {dp} m {dr} rad off");
+            }
+        }
+    }
+}

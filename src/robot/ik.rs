@@ -17,8 +17,12 @@ use super::{Dims, JointInfo, RobotKind};
 /// Most actuated joints of a supported robot.
 pub const MAX_DOF: usize = 6;
 const MAX_SOLUTIONS: usize = 8;
-/// A returned solution must reproduce the target within this (m, and rad per axis column).
-const ACCEPT_TOL: f64 = 1e-7;
+/// A returned solution must reproduce the target within this (m, and per rotation-matrix
+/// entry). Reachable targets are reproduced to ~1e-12; the slack accepts a 5D target that is
+/// off the robot plane by rounding (a world file written with 4–5 decimals: 20 µm off gives
+/// ~0.1 mm and ~0.02° at the grasp), never a real misalignment (5 mm off is rejected).
+const ACCEPT_TOL: f64 = 1e-3;
+const ACCEPT_TOL_ROT: f64 = 3.5e-3;
 
 /// Up to 8 IK solutions, without allocation.
 #[derive(Clone, Debug)]
@@ -319,7 +323,7 @@ impl IkModel {
             target.rotation.to_rotation_matrix(),
         );
         let dr = (rg.matrix() - rt.matrix()).abs().max();
-        if dp <= ACCEPT_TOL && dr <= ACCEPT_TOL {
+        if dp <= ACCEPT_TOL && dr <= ACCEPT_TOL_ROT {
             out.push(q);
         }
     }
