@@ -339,7 +339,7 @@ impl<'a> Motion<'a> {
         }
         // Conservative advancement with a budget per link (vs the poles) and per self pair:
         // each may move c + m before the next check, at the rate its own joints give it.
-        let cap = 0.25;
+        let cap = 0.05; // beyond 5 cm the sphere bounds suffice (measured: fewer instructions than 0.1 or 0.25)
         let first = self.waypoints[0];
         if !self.refill_budgets(&first, cap) {
             return false;
