@@ -221,7 +221,7 @@ impl ClearanceModel {
                 lb
             } else {
                 let mut aabb = |i: usize| {
-                    *aabbs[i].get_or_insert_with(|| self.robot[i].1.compute_aabb(&poses[i]))
+                    *aabbs[i].get_or_insert_with(|| world_aabb(&*self.robot[i].1, &poses[i]))
                 };
                 let aabb_a = aabb(a);
                 let (shape_b, pose_b, aabb_b) = match *pair {
@@ -287,6 +287,20 @@ fn motion_bound(from: &Pose, to: &Pose, (c, r): (Vector, f32)) -> f32 {
     (to.transform_point(c) - from.transform_point(c)).length() + 2.0 * dq.xyz().length() * r
 }
 
+/// The world AABB of a shape; a cylinder's in closed form (half extent along world axis i:
+/// h |aᵢ| + r √(1 − aᵢ²) for the unit axis a), not by six support-map queries.
+fn world_aabb(shape: &dyn Shape, pose: &Pose) -> Aabb {
+    match shape.as_cylinder() {
+        Some(c) => {
+            let axis = pose.rotation * Vector::Y;
+            let half = axis.abs() * c.half_height
+                + (Vector::ONE - axis * axis).max(Vector::ZERO).sqrt() * c.radius;
+            Aabb::new(pose.translation - half, pose.translation + half)
+        }
+        None => shape.compute_aabb(pose),
+    }
+}
+
 /// Euclidean distance between two AABBs (0 when they overlap): a lower bound on the
 /// distance between anything they contain.
 fn aabb_gap(a: &Aabb, b: &Aabb) -> f32 {
@@ -319,6 +333,21 @@ mod tests {
         for &x in &[2.0f32, 1.0, 0.75, 0.5, 0.1] {
             let d = signed_distance(&Pose::IDENTITY, &a, &Pose::translation(x, 0.0, 0.0), &b);
             assert!((d - (x as f64 - 0.75)).abs() < 1e-5, "x = {x}: {d}");
+        }
+    }
+
+    #[test]
+    fn closed_form_cylinder_aabb_matches_parrys_support_map_aabb() {
+        let y = Cylinder::new(0.15, 0.045);
+        for i in 0..500 {
+            let f = i as f32 * 0.173;
+            let p = Pose::new(
+                Vector::new(f.sin(), f.cos(), 0.3 * f),
+                Vector::new(1.3 * f, 0.5 - f, 0.7 * f.cos()),
+            );
+            let (a, b) = (world_aabb(&y, &p), y.compute_aabb(&p));
+            assert!((a.mins - b.mins).abs().max_element() < 1e-5, "{a:?} {b:?}");
+            assert!((a.maxs - b.maxs).abs().max_element() < 1e-5, "{a:?} {b:?}");
         }
     }
 
