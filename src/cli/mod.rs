@@ -47,14 +47,16 @@ pub struct Cli {
 pub enum Command {
     /// Load a world and its robot; report reachability and collision of every step's footholds.
     Check {
-        /// World TOML file or built-in world name.
+        /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: paper-5d]
         world: Option<String>,
         /// Print one JSON document on stdout.
+        /// Print one JSON document on stdout instead of the human report.
         #[arg(long)]
         json: bool,
     },
     /// Plan steps (Bi-RRT + smoothing + timing) and write the plan JSON (trussclimb.plan/1).
     Plan {
+        /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: paper-5d]
         world: Option<String>,
         #[command(flatten)]
         select: Select,
@@ -63,11 +65,17 @@ pub enum Command {
         /// Write the plan here (atomically); default: print only the summary.
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
+        /// Print one JSON document on stdout instead of the human report.
         #[arg(long)]
         json: bool,
     },
     /// Plan (or load --plan), execute in rapier physics, cross-check contacts, record MCAP, judge.
+    ///
+    /// Exit 0 when every step passes (zero contacts, zero UNSAFE planner/physics
+    /// disagreements, target reached within 2 mm and 1°), 1 when one fails or cannot be
+    /// planned, 2 on a malformed world or plan. Put it in CI as is.
     Verify {
+        /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: paper-5d]
         world: Option<String>,
         /// Verify this plan file instead of planning.
         #[arg(long, value_name = "FILE")]
@@ -79,23 +87,27 @@ pub enum Command {
         /// Record the run to this MCAP file (default: <world name>.mcap, or <climb>.mcap).
         #[arg(long, value_name = "FILE.mcap")]
         record: Option<PathBuf>,
+        /// Print one JSON document on stdout instead of the human report.
         #[arg(long)]
         json: bool,
     },
     /// Reproduce the paper's Table 1 and compare with the `rrt` crate, in one run.
     Bench {
+        /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: paper-5d]
         world: Option<String>,
         /// Runs per robot and planner (the paper: 50).
         #[arg(long, default_value_t = 50)]
         runs: usize,
         #[arg(long, value_enum, default_value_t = BenchSpace::All)]
         space: BenchSpace,
+        /// Print one JSON document on stdout instead of the human report.
         #[arg(long)]
         json: bool,
     },
     /// Summarise an MCAP recording (topics, counts, verdict); tolerates truncated files.
     Replay {
         file: PathBuf,
+        /// Print one JSON document on stdout instead of the human report.
         #[arg(long)]
         json: bool,
     },
