@@ -125,3 +125,48 @@ fn verify_of_a_hand_made_plan_through_a_pole_fails_with_exit_1_and_bad_plans_exi
     let out = trussclimb(&["verify", "paper-5d", "--plan", "nan.json"], dir.path());
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn broken_urdfs_and_truncated_recordings_are_bad_input_with_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let world = std::fs::read_to_string(root.join("worlds/paper-5d.toml")).unwrap();
+    std::fs::write(
+        dir.path().join("w.toml"),
+        world.replace("robot = \"climbot5d\"", "robot = \"bot.urdf\""),
+    )
+    .unwrap();
+    let urdf = std::fs::read_to_string(root.join("urdf/climbot5d.urdf")).unwrap();
+    for (what, text) in [
+        ("cut", urdf[..urdf.len() / 3].to_string()),
+        (
+            "NaN effort",
+            urdf.replace("effort=\"80\"", "effort=\"nan\""),
+        ),
+        (
+            "wrong axis",
+            urdf.replace("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 1 0\"/>"),
+        ),
+        ("no grasp frame", urdf.replace("g2_grasp", "g2_tip")),
+    ] {
+        std::fs::write(dir.path().join("bot.urdf"), text).unwrap();
+        let out = trussclimb(&["check", "w.toml"], dir.path());
+        assert_eq!(out.status.code(), Some(2), "{what}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("bot.urdf"),
+            "{what}: names the file"
+        );
+    }
+    // A recording cut short: what is there is shown, and the cut is bad input.
+    let rec = trussclimb(
+        &["verify", "paper-6d", "--step", "S1", "--record", "r.mcap"],
+        dir.path(),
+    );
+    assert_eq!(rec.status.code(), Some(0));
+    let bytes = std::fs::read(dir.path().join("r.mcap")).unwrap();
+    std::fs::write(dir.path().join("cut.mcap"), &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let out = trussclimb(&["replay", "cut.mcap"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("TRUNCATED"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("truncated"));
+}

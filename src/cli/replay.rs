@@ -1,5 +1,6 @@
 //! `trussclimb replay`: what a recording holds (topics, counts, verdict), for people and CI.
-//! A truncated recording is read up to its last complete chunk and said to be truncated.
+//! A truncated recording is read up to its last complete chunk, shown, and then reported as
+//! bad input (exit 2).
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -60,6 +61,19 @@ pub fn run(path: &Path, json_out: bool) -> Result<ExitCode> {
             Some(false) => println!("  verdict: FAIL"),
             None => println!("  verdict: none recorded"),
         }
+    }
+    if s.truncated {
+        // Bad input (exit 2), but everything readable was read and shown above.
+        eprintln!(
+            "error: {} is truncated{}: replayed up to its last complete chunk ({} messages)",
+            path.display(),
+            s.stopped_by
+                .as_deref()
+                .map(|w| format!(" ({w})"))
+                .unwrap_or_default(),
+            s.message_count
+        );
+        return Ok(ExitCode::from(2));
     }
     Ok(ExitCode::SUCCESS)
 }

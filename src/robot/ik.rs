@@ -168,7 +168,7 @@ impl IkModel {
             let c = axis.dot(&canonical);
             if (c.abs() - 1.0).abs() > 1e-9 {
                 return Err(format!(
-                    "joint {}: the {} pattern needs I-joints along the link (z) and T-joints along x",
+                    "joint #{}: the {} pattern needs I-joints along the link (z) and T-joints along x",
                     joint,
                     std::str::from_utf8(pattern).unwrap_or("")
                 ));

@@ -273,7 +273,13 @@ impl Robot {
             adjacent_groups.push((a.min(b), a.max(b)));
         }
         let ik =
-            ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2).map_err(model_err)?;
+            ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2).map_err(|e| {
+                // Name the joint the model refers to by index.
+                let named = joints.iter().enumerate().fold(e, |m, (i, j)| {
+                    m.replace(&format!("joint #{i}:"), &format!("joint \"{}\":", j.name))
+                });
+                model_err(named)
+            })?;
         let kind = ik.kind;
         let dims = ik.dims;
         Ok(Robot {
