@@ -11,8 +11,8 @@ use nalgebra::{Isometry3, Point3};
 
 use super::segment::segment_distance_squared;
 use super::sphere_clip::clip_segment_to_sphere;
-use crate::robot::{MAX_DOF, Robot};
 use crate::robot::capsule::Capsule;
+use crate::robot::{MAX_DOF, Robot};
 use crate::world::{Gripper, World};
 
 /// Squared distance from `p` to the segment [a, b].
@@ -165,7 +165,10 @@ impl Checker {
         // Motion bounds: a link moves through the joints between the base and it; two links
         // move relative to each other through the joints between them (the far one's radii).
         let per_link = robot.link_joint_radii(base);
-        let mut rates: Vec<[f64; MAX_DOF]> = link_spheres.iter().map(|s| per_link[capsules[s.2].link]).collect();
+        let mut rates: Vec<[f64; MAX_DOF]> = link_spheres
+            .iter()
+            .map(|s| per_link[capsules[s.2].link])
+            .collect();
         for &(a, b) in &self_link_pairs {
             let (ra, rb) = (rates[a as usize], rates[b as usize]);
             // On a chain the far link's joint path contains the near one's.
@@ -290,7 +293,9 @@ impl Checker {
                     continue;
                 }
                 for w in &self.world_caps[start..end] {
-                    let d = segment_distance_squared(&w.a, &w.b, &p.a, &p.b).sqrt() - w.radius - p.radius;
+                    let d = segment_distance_squared(&w.a, &w.b, &p.a, &p.b).sqrt()
+                        - w.radius
+                        - p.radius;
                     if d < best {
                         best = d;
                         if best < margin {
@@ -302,13 +307,18 @@ impl Checker {
             self.clear[k] = best;
         }
         for (i, &(a, b)) in self.self_link_pairs.iter().enumerate() {
-            let (sa, sb) = (&self.link_spheres[a as usize], &self.link_spheres[b as usize]);
+            let (sa, sb) = (
+                &self.link_spheres[a as usize],
+                &self.link_spheres[b as usize],
+            );
             let lb = (self.centres[a as usize] - self.centres[b as usize]).norm() - sa.1 - sb.1;
             let mut best = cap;
             if lb < cap {
                 for x in &self.world_caps[sa.2..sa.3] {
                     for y in &self.world_caps[sb.2..sb.3] {
-                        let d = segment_distance_squared(&x.a, &x.b, &y.a, &y.b).sqrt() - x.radius - y.radius;
+                        let d = segment_distance_squared(&x.a, &x.b, &y.a, &y.b).sqrt()
+                            - x.radius
+                            - y.radius;
                         if d < best {
                             best = d;
                             if best < margin {
@@ -366,16 +376,6 @@ impl Checker {
             }
         }
         best
-    }
-
-    /// The link capsules at `q`, in the base frame (for reports and tests).
-    pub fn capsules_at(&mut self, robot: &Robot, q: &[f64]) -> Vec<(usize, Capsule)> {
-        self.place(robot, q);
-        self.world_caps
-            .iter()
-            .zip(&self.capsules)
-            .map(|(w, c)| (c.link, *w))
-            .collect()
     }
 }
 

@@ -352,7 +352,9 @@ impl<'a> Motion<'a> {
                 let rates = self.checker.rates();
                 let mut df = f64::INFINITY;
                 for (k, row) in rates.iter().enumerate() {
-                    let rate: f64 = (0..self.space.dof).map(|j| (b[j] - a[j]).abs() * row[j]).sum();
+                    let rate: f64 = (0..self.space.dof)
+                        .map(|j| (b[j] - a[j]).abs() * row[j])
+                        .sum();
                     if rate > 0.0 {
                         df = df.min(self.budgets[k] / rate);
                     }
@@ -360,7 +362,9 @@ impl<'a> Motion<'a> {
                 if f + df >= 1.0 {
                     let used = 1.0 - f;
                     for (k, row) in rates.iter().enumerate() {
-                        let rate: f64 = (0..self.space.dof).map(|j| (b[j] - a[j]).abs() * row[j]).sum();
+                        let rate: f64 = (0..self.space.dof)
+                            .map(|j| (b[j] - a[j]).abs() * row[j])
+                            .sum();
                         self.budgets[k] -= used * rate;
                     }
                     seg += 1;
@@ -388,7 +392,10 @@ impl<'a> Motion<'a> {
     fn refill_budgets(&mut self, q: &[f64; MAX_DOF], cap: f64) -> bool {
         let t0 = self.timed.then(Instant::now);
         let margin = self.checker.margin;
-        let free = match self.checker.clearances(self.robot, &q[..self.space.dof], cap) {
+        let free = match self
+            .checker
+            .clearances(self.robot, &q[..self.space.dof], cap)
+        {
             Some(c) => {
                 self.budgets.clear();
                 self.budgets.extend(c.iter().map(|v| v + margin));

@@ -160,10 +160,6 @@ impl Space {
         }
     }
 
-    pub fn state_distance(&self, a: &State, b: &State) -> f64 {
-        self.distance(a, &self.target_of(b))
-    }
-
     fn joint_distance(&self, a: &[f64; MAX_DOF], b: &[f64; MAX_DOF]) -> f64 {
         let mut s = 0.0;
         for i in 0..self.dof {

@@ -12,7 +12,7 @@ use std::path::Path;
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
 pub use ik::{IkSolutions, MAX_DOF};
-use tree::{RootedTree, TreeJoint, urdf_pose_to_isometry};
+use tree::{RootedTree, TreeJoint};
 
 use crate::world::Gripper;
 use capsule::{Capsule, Shape};
@@ -146,7 +146,7 @@ impl Robot {
             let mut shapes = Vec::new();
             let mut capsules = Vec::new();
             for c in &l.collision {
-                let origin = urdf_pose_to_isometry(&c.origin);
+                let origin = capsule::isometry_from_urdf(&c.origin);
                 if !origin.translation.vector.iter().all(|v| v.is_finite()) {
                     return Err(model_err(format!(
                         "link \"{}\": collision origin is not finite",
@@ -184,7 +184,7 @@ impl Robot {
                     j.name, j.child.link
                 ))
             })?;
-            let origin = urdf_pose_to_isometry(&j.origin);
+            let origin = capsule::isometry_from_urdf(&j.origin);
             let actuated = match j.joint_type {
                 urdf_rs::JointType::Fixed => None,
                 urdf_rs::JointType::Revolute => {
@@ -272,14 +272,13 @@ impl Robot {
             let (a, b) = (links[tj.parent].group, links[tj.child].group);
             adjacent_groups.push((a.min(b), a.max(b)));
         }
-        let ik =
-            ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2).map_err(|e| {
-                // Name the joint the model refers to by index.
-                let named = joints.iter().enumerate().fold(e, |m, (i, j)| {
-                    m.replace(&format!("joint #{i}:"), &format!("joint \"{}\":", j.name))
-                });
-                model_err(named)
-            })?;
+        let ik = ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2).map_err(|e| {
+            // Name the joint the model refers to by index.
+            let named = joints.iter().enumerate().fold(e, |m, (i, j)| {
+                m.replace(&format!("joint #{i}:"), &format!("joint \"{}\":", j.name))
+            });
+            model_err(named)
+        })?;
         let kind = ik.kind;
         let dims = ik.dims;
         Ok(Robot {

@@ -1,7 +1,9 @@
 //! The URDF link tree rooted at either grasp frame: forward kinematics of every link and
 //! re-rooting of the URDF itself (for rapier). One model, two roots — never a second model.
 
-use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Unit, UnitQuaternion, Vector3};
+
+use super::capsule::isometry_from_urdf;
 
 /// How a link's frame follows from its parent's in a rooted tree.
 #[derive(Clone, Debug)]
@@ -124,16 +126,6 @@ impl RootedTree {
     }
 }
 
-/// Converts a URDF pose (xyz + fixed-axis roll-pitch-yaw) into an isometry.
-pub fn urdf_pose_to_isometry(p: &urdf_rs::Pose) -> Isometry3<f64> {
-    let [x, y, z] = p.xyz.0;
-    let [r, pi, ya] = p.rpy.0;
-    Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_euler_angles(r, pi, ya),
-    )
-}
-
 /// Converts an isometry back into a URDF pose.
 pub fn isometry_to_urdf_pose(iso: &Isometry3<f64>) -> urdf_rs::Pose {
     let t = iso.translation.vector;
@@ -155,7 +147,7 @@ pub fn reroot_urdf(urdf: &urdf_rs::Robot, tree: &RootedTree) -> urdf_rs::Robot {
     for (i, link) in out.links.iter_mut().enumerate() {
         let inv = offsets[i].inverse();
         let fix = |pose: &mut urdf_rs::Pose| {
-            *pose = isometry_to_urdf_pose(&(inv * urdf_pose_to_isometry(pose)))
+            *pose = isometry_to_urdf_pose(&(inv * isometry_from_urdf(pose)))
         };
         fix(&mut link.inertial.origin);
         for v in &mut link.visual {
@@ -169,7 +161,7 @@ pub fn reroot_urdf(urdf: &urdf_rs::Robot, tree: &RootedTree) -> urdf_rs::Robot {
         let j = &mut out.joints[*ji];
         let (new_parent, new_child) = (*parent, *link);
         let reversed = matches!(edge, Edge::Reversed { .. } | Edge::FixedReversed(_));
-        let old_origin = urdf_pose_to_isometry(&j.origin);
+        let old_origin = isometry_from_urdf(&j.origin);
         // Pose of the new child's (moved) frame in the new parent's (moved) frame at q = 0.
         let origin = if reversed {
             offsets[new_parent].inverse() * old_origin.inverse() * offsets[new_child]
