@@ -185,7 +185,10 @@ fn climbot5d_ik_accepts_rounding_off_the_robot_plane_and_every_solution_is_withi
     let mut tested = 0;
     while tested < 500 {
         let q = random_q(&robot, &mut rng);
-        let near_limit = q.iter().zip(&robot.joints).any(|(v, j)| (v - j.lower).min(j.upper - v) < 0.01);
+        let near_limit = q
+            .iter()
+            .zip(&robot.joints)
+            .any(|(v, j)| (v - j.lower).min(j.upper - v) < 0.01);
         if singularity_margin(&robot, &q) < 1e-3 || near_limit {
             continue;
         }
