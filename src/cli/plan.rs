@@ -73,7 +73,22 @@ pub fn requests(world: &World, select: &Select) -> Result<Selection> {
         None => world.steps.iter().collect(),
     };
     if steps.is_empty() {
-        bail!("{}: the world has no [[steps]] to plan", world.path);
+        let climbs: Vec<_> = world
+            .climbs
+            .iter()
+            .map(|c| format!("--climb {}", c.id))
+            .collect();
+        if climbs.is_empty() {
+            bail!(
+                "{}: the world has no [[steps]] and no [[climbs]] to plan",
+                world.path
+            );
+        }
+        bail!(
+            "{}: the world has no [[steps]]; select a climb: {}",
+            world.path,
+            climbs.join(", ")
+        );
     }
     let reqs = steps.into_iter().map(StepRequest::from_step).collect();
     Ok(Selection { climb: None, reqs })
