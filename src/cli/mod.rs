@@ -87,6 +87,9 @@ pub enum Command {
         /// Record the run to this MCAP file (default: <world name>.mcap, or <climb>.mcap).
         #[arg(long, value_name = "FILE.mcap")]
         record: Option<PathBuf>,
+        /// Also record the two Bi-RRT trees of every planned step on /plan/path.
+        #[arg(long)]
+        record_trees: bool,
         /// Print one JSON document on stdout instead of the human report.
         #[arg(long)]
         json: bool,
@@ -253,6 +256,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             select,
             planner,
             record,
+            record_trees,
             json,
         } => verify::run(
             &world,
@@ -260,6 +264,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             &select,
             &planner,
             record.as_deref(),
+            record_trees,
             json,
         ),
         Command::Bench {

@@ -10,8 +10,8 @@ use nalgebra::{Isometry3, Point3};
 
 use trussclimb::plan::file::PlanStep;
 use trussclimb::record::{
-    ClimbStepEvent, ContactEvent, FramePose, JointSample, LinkGeometry, LinkShape, PoleGeom,
-    Recorder, RecordingMeta, ShapeKind, StepPhase, TrackingSample,
+    ClimbStepEvent, ContactEvent, FramePose, JointSample, LinkGeometry, LinkShape, PlanTrees,
+    PoleGeom, Recorder, RecordingMeta, ShapeKind, StepPhase, TrackingSample,
 };
 use trussclimb::robot::Robot;
 use trussclimb::robot::capsule::Shape;
@@ -25,7 +25,12 @@ pub struct Recording {
     pub offset: f64,
     joint_names: Vec<String>,
     error: Option<anyhow::Error>,
+    /// The Bi-RRT trees (start, goal) of each planned step, by step id (`--record-trees`).
+    pub trees: std::collections::HashMap<String, Trees>,
 }
+
+/// A step's two trees as world segments of the swinging gripper's path.
+pub type Trees = [Vec<(Point3<f64>, Point3<f64>)>; 2];
 
 fn link_geometry(robot: &Robot) -> Vec<LinkGeometry> {
     robot
@@ -85,6 +90,7 @@ impl Recording {
             offset: 0.0,
             joint_names: robot.joints.iter().map(|j| j.name.clone()).collect(),
             error: None,
+            trees: Default::default(),
         })
     }
 
@@ -110,7 +116,9 @@ impl Recording {
     /// Marks a step's start on `/climb/step` and shows its planned swing path.
     pub fn step_start(&mut self, index: usize, step: &PlanStep, gait: &str, path: &[Point3<f64>]) {
         let t = self.offset;
-        self.with(|r| r.log_plan_path(t, path, None));
+        let trees = self.trees.remove(&step.id);
+        let view = trees.as_ref().map(|[a, b]| PlanTrees { start: a, goal: b });
+        self.with(|r| r.log_plan_path(t, path, view));
         let ev = ClimbStepEvent {
             step: step.id.clone(),
             index,

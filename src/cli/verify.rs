@@ -335,16 +335,29 @@ pub fn run(
     select: &Select,
     args: &PlannerArgs,
     record: Option<&Path>,
+    record_trees: bool,
     json_out: bool,
 ) -> Result<ExitCode> {
     let (world, robot) = load(world)?;
     let opts = args.options()?;
+    let mut trees = std::collections::HashMap::new();
+    if record_trees && plan_path.is_some() {
+        eprintln!("note: --record-trees: a plan file carries no trees; recording the paths only");
+    }
     let plan = match plan_path {
         Some(p) => read_plan(p, &robot)?,
         None => {
             let sel = requests(&world, select)?;
             match plan_all(&world, &robot, &sel, &opts, args.seed) {
-                Ok(plans) => plan_file(&world, &robot, args.seed, sel.climb.clone(), &plans),
+                Ok(plans) => {
+                    if record_trees {
+                        trees = plans
+                            .iter()
+                            .map(|p| (p.step.id.clone(), p.tree_edges_world.clone()))
+                            .collect();
+                    }
+                    plan_file(&world, &robot, args.seed, sel.climb.clone(), &plans)
+                }
                 Err(e) => {
                     if json_out {
                         print_json(&json!({"pass": false, "error": e.to_string()}));
@@ -393,6 +406,7 @@ pub fn run(
         &ids,
         interrupt.clone(),
     )?;
+    rec.trees = trees;
     // A whole climb is one physics run; single steps (or a selection) start afresh each.
     let mut switches = None;
     if plan.climb.is_some() && steps.len() == plan.steps.len() {

@@ -118,8 +118,9 @@ pub struct BiRrtResult {
     /// Where each vertex sits in `joint_path`.
     pub vertex_path_index: Vec<usize>,
     pub stats: BiRrtStats,
-    /// Swing-gripper positions of both trees' edges, for recording (`(parent, child)` pairs).
-    pub tree_edges: Vec<[nalgebra::Vector3<f64>; 2]>,
+    /// Swing-gripper positions of the start and the goal tree's edges (base frame), for
+    /// recording (`[parent, child]` pairs).
+    pub tree_edges: [Vec<[nalgebra::Vector3<f64>; 2]>; 2],
 }
 
 /// The paper's Table 1 counters.
@@ -286,12 +287,14 @@ pub fn plan<R: Rng>(
                         stats.tree_nodes = (ta.nodes.len() + tb.nodes.len()) as u64;
                         stats.nearest_time_s = g.nearest_time.as_secs_f64();
                         stats.sampling_time_s = sampling.as_secs_f64();
-                        let mut tree_edges = Vec::new();
-                        for t in [&*ta, &*tb] {
-                            for n in t.nodes.iter().skip(1) {
-                                tree_edges.push([t.nodes[n.parent as usize].state.p, n.state.p]);
-                            }
-                        }
+                        let edges_of = |t: &Tree| -> Vec<[nalgebra::Vector3<f64>; 2]> {
+                            t.nodes
+                                .iter()
+                                .skip(1)
+                                .map(|n| [t.nodes[n.parent as usize].state.p, n.state.p])
+                                .collect()
+                        };
+                        let tree_edges = [edges_of(start_tree), edges_of(goal_tree)];
                         debug_assert_eq!(vertex_path_index.len(), vertices.len());
                         return Ok(BiRrtResult {
                             joint_path,

@@ -146,8 +146,8 @@ pub struct StepPlan {
     pub smoothing_time_s: f64,
     /// World positions of the swing gripper along the executed plan.
     pub path_world: Vec<Vector3<f64>>,
-    /// World positions of the two trees' edges.
-    pub tree_edges_world: Vec<[Vector3<f64>; 2]>,
+    /// World positions of the start and goal trees' edges (swing gripper, parent → child).
+    pub tree_edges_world: [Vec<(nalgebra::Point3<f64>, nalgebra::Point3<f64>)>; 2],
 }
 
 fn hit_text(robot: &Robot, world: &World, hit: &Option<Hit>) -> String {
@@ -416,17 +416,22 @@ pub fn plan_step<R: Rng>(
         .map(|(_, q)| (base_frame * robot.swing_pose(base, q)).translation.vector)
         .collect();
     let path_length_m: f64 = path_world.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
-    let tree_edges_world = result
-        .tree_edges
-        .iter()
-        .map(|[a, b]| {
-            [
-                base_frame * nalgebra::Point3::from(*a),
-                base_frame * nalgebra::Point3::from(*b),
-            ]
-        })
-        .map(|[a, b]| [a.coords, b.coords])
-        .collect();
+    let to_world =
+        |edges: &Vec<[Vector3<f64>; 2]>| -> Vec<(nalgebra::Point3<f64>, nalgebra::Point3<f64>)> {
+            edges
+                .iter()
+                .map(|[a, b]| {
+                    (
+                        base_frame * nalgebra::Point3::from(*a),
+                        base_frame * nalgebra::Point3::from(*b),
+                    )
+                })
+                .collect()
+        };
+    let tree_edges_world = [
+        to_world(&result.tree_edges[0]),
+        to_world(&result.tree_edges[1]),
+    ];
     let stats = Stats {
         planning_time_s: t_start.elapsed().as_secs_f64(),
         iterations: total.iterations,
