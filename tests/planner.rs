@@ -2,23 +2,19 @@
 //! the footholds, finite differences for the limits, parry's exact distance between the
 //! URDF collision shapes (not the planner's capsules) at 1 mm resolution.
 
-use nalgebra::{Isometry3, Vector3};
-use parry3d_f64::math::{Pose as PPose, Rotation as PRot, Vector as PVec};
-use parry3d_f64::shape::{Ball, Cuboid, Cylinder, Shape as PShape};
+use nalgebra::Isometry3;
+use parry3d_f64::shape::Shape as PShape;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use trussclimb::plan::{PlanOptions, SpaceKind, StepPlan, StepRequest, plan_step};
 use trussclimb::robot::Robot;
-use trussclimb::robot::capsule::Shape;
-use trussclimb::world::{PoleShape, World};
+use trussclimb::world::World;
 
-fn load(name: &str) -> (World, Robot) {
-    let w = World::load(name).unwrap();
-    let r = match &w.robot {
-        trussclimb::world::RobotSource::Builtin(n) => Robot::builtin(n).unwrap(),
-        trussclimb::world::RobotSource::File(p) => Robot::from_urdf_file(p).unwrap(),
-    };
-    (w, r)
+mod common;
+use common::{load, pole_shape, robot_shapes, to_ppose};
+
+fn pole_shapes(w: &World) -> Vec<(Box<dyn PShape>, Isometry3<f64>)> {
+    w.poles.iter().map(pole_shape).collect()
 }
 
 fn requests(w: &World) -> Vec<StepRequest> {
@@ -31,67 +27,6 @@ fn plan(w: &World, r: &Robot, req: &StepRequest, space: SpaceKind, seed: u64) ->
         ..PlanOptions::default()
     };
     plan_step(r, w, req, &opts, &mut ChaCha8Rng::seed_from_u64(seed)).ok()
-}
-
-fn to_ppose(iso: &Isometry3<f64>) -> PPose {
-    let t = iso.translation.vector;
-    let q = iso.rotation.coords;
-    PPose::from_parts(
-        PVec::new(t.x, t.y, t.z),
-        PRot::from_xyzw(q.x, q.y, q.z, q.w),
-    )
-}
-
-/// URDF shapes in parry form: (link, shape, pose in link frame). Cylinders: URDF z, parry y.
-fn robot_shapes(r: &Robot) -> Vec<(usize, Box<dyn PShape>, Isometry3<f64>)> {
-    let y_to_z = Isometry3::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
-    let mut out: Vec<(usize, Box<dyn PShape>, Isometry3<f64>)> = Vec::new();
-    for (i, l) in r.links.iter().enumerate() {
-        for (s, o) in &l.shapes {
-            match s {
-                Shape::Box { half } => out.push((
-                    i,
-                    Box::new(Cuboid::new(PVec::new(half.x, half.y, half.z))),
-                    *o,
-                )),
-                Shape::Cylinder { radius, length } => out.push((
-                    i,
-                    Box::new(Cylinder::new(length / 2.0, *radius)),
-                    o * y_to_z,
-                )),
-                Shape::Sphere { radius } => out.push((i, Box::new(Ball::new(*radius)), *o)),
-            }
-        }
-    }
-    out
-}
-
-fn pole_shapes(w: &World) -> Vec<(Box<dyn PShape>, Isometry3<f64>)> {
-    w.poles
-        .iter()
-        .map(|p| {
-            let centre = p.point(p.length / 2.0);
-            // Section frame: x along the pole.
-            let rot = nalgebra::UnitQuaternion::from_rotation_matrix(&p.section_rotation());
-            let pose = Isometry3::from_parts(centre.coords.into(), rot);
-            let s: Box<dyn PShape> = match p.shape {
-                PoleShape::Square => Box::new(Cuboid::new(PVec::new(
-                    p.length / 2.0,
-                    p.size / 2.0,
-                    p.size / 2.0,
-                ))),
-                PoleShape::Cylinder => Box::new(Cylinder::new(p.length / 2.0, p.size / 2.0)),
-            };
-            let pose = match p.shape {
-                // parry's cylinder axis is y: turn y onto the section's x.
-                PoleShape::Cylinder => {
-                    pose * Isometry3::rotation(Vector3::z() * -std::f64::consts::FRAC_PI_2)
-                }
-                PoleShape::Square => pose,
-            };
-            (s, pose)
-        })
-        .collect()
 }
 
 /// Smallest exact distance between robot shapes and poles (the held pole excepted for the

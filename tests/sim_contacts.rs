@@ -3,41 +3,12 @@
 //! into a second pole, and repeat bit for bit.
 
 use std::path::Path;
+mod common;
+use common::SWING_WORLD;
 use trussclimb::plan::file::Sample;
 use trussclimb::robot::Robot;
 use trussclimb::sim::{Other, SimConfig, Simulation, VerifyReport, verify_samples};
 use trussclimb::world::{Gripper, World};
-
-/// Base on a horizontal pole H (along x at z = 1), approach axis along −y: at q = 0 the arm
-/// sticks out along −y and t1 (axis x) swings it in the y–z plane, upwards for t1 < 0.
-/// Pole X runs along x across that upward swing, 0.5 m from the t1 axis at t1 = −0.5 rad.
-const WORLD: &str = r#"
-name = "swing"
-robot = "climbot5d"
-
-[[poles]]
-id = "H"
-shape = "cylinder"
-p0 = [-1.0, 0.0, 1.0]
-dir = [1.0, 0.0, 0.0]
-length = 2.0
-size = 0.06
-
-[[poles]]
-id = "X"
-shape = "square"
-p0 = [-1.0, -0.6888, 1.2397]
-dir = [1.0, 0.0, 0.0]
-length = 2.0
-size = 0.06
-roll_deg = 30.0
-
-[[footholds]]
-id = "B"
-pole = "H"
-t = 1.0
-gamma_deg = 90.0
-"#;
 
 fn run(world_text: &str, t1_end: f64, duration: f64) -> (VerifyReport, Vec<f64>) {
     let world = World::from_str(world_text, "swing.toml", Path::new(".")).unwrap();
@@ -65,7 +36,7 @@ fn run(world_text: &str, t1_end: f64, duration: f64) -> (VerifyReport, Vec<f64>)
 
 #[test]
 fn swinging_a_link_through_a_pole_reports_that_link_and_pole_and_an_unsafe_disagreement() {
-    let (report, _) = run(WORLD, -1.0, 1.0);
+    let (report, _) = run(SWING_WORLD, -1.0, 1.0);
     println!(
         "{}",
         serde_json::to_string_pretty(&report.contacts).unwrap()
@@ -98,7 +69,7 @@ fn swinging_a_link_through_a_pole_reports_that_link_and_pole_and_an_unsafe_disag
 
 #[test]
 fn a_trajectory_that_stays_clear_gives_no_contact_and_passes() {
-    let (report, _) = run(WORLD, 0.5, 1.0);
+    let (report, _) = run(SWING_WORLD, 0.5, 1.0);
     println!(
         "clear run: rtf {:.0}x, wall {:.3} s for {:.2} s, min clearance {:.3} m, tracking {:?}",
         report.realtime_factor,
@@ -118,7 +89,7 @@ fn a_base_gripper_placed_into_a_second_pole_gives_a_contact() {
     // Pole Y runs vertically through the base gripper's palm (0.09 m from the grasp centre
     // along its approach axis, −y).
     let world = format!(
-        "{WORLD}\n[[poles]]\nid = \"Y\"\nshape = \"cylinder\"\np0 = [0.0, -0.09, 0.5]\n\
+        "{SWING_WORLD}\n[[poles]]\nid = \"Y\"\nshape = \"cylinder\"\np0 = [0.0, -0.09, 0.5]\n\
          dir = [0.0, 0.0, 1.0]\nlength = 1.0\nsize = 0.03\n"
     );
     let (report, _) = run(&world, 0.0, 0.1);
@@ -140,8 +111,8 @@ fn a_base_gripper_placed_into_a_second_pole_gives_a_contact() {
 
 #[test]
 fn two_identical_contact_rich_runs_are_bit_identical() {
-    let (a, qa) = run(WORLD, -1.0, 1.0);
-    let (b, qb) = run(WORLD, -1.0, 1.0);
+    let (a, qa) = run(SWING_WORLD, -1.0, 1.0);
+    let (b, qb) = run(SWING_WORLD, -1.0, 1.0);
     let bits = |q: &[f64]| q.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&qa), bits(&qb));
     assert_eq!(a.contacts, b.contacts);

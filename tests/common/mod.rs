@@ -1,0 +1,103 @@
+//! Shared by the integration tests: loading worlds, the swing test world, and the parry
+//! (f64) form of the URDF shapes and poles used as the independent collision reference.
+#![allow(dead_code)] // each test crate uses a different part
+
+use nalgebra::{Isometry3, Vector3};
+use parry3d_f64::math::{Pose as PPose, Rotation as PRot, Vector as PVec};
+use parry3d_f64::shape::{Ball, Cuboid, Cylinder, Shape as PShape};
+use trussclimb::robot::Robot;
+use trussclimb::robot::capsule::Shape;
+use trussclimb::world::{Pole, PoleShape, World};
+
+/// A world (built-in name or path) with its robot.
+pub fn load(name: &str) -> (World, Robot) {
+    let w = World::load(name).unwrap();
+    let r = match &w.robot {
+        trussclimb::world::RobotSource::Builtin(n) => Robot::builtin(n).unwrap(),
+        trussclimb::world::RobotSource::File(p) => Robot::from_urdf_file(p).unwrap(),
+    };
+    (w, r)
+}
+
+/// Base on the horizontal pole H (along x at z = 1), approach axis −y: t1 (joint 1) swings
+/// the arm upwards for t1 < 0, towards the square pole X running along x 0.5 m from the t1
+/// axis.
+pub const SWING_WORLD: &str = r#"
+name = "swing"
+robot = "climbot5d"
+
+[[poles]]
+id = "H"
+shape = "cylinder"
+p0 = [-1.0, 0.0, 1.0]
+dir = [1.0, 0.0, 0.0]
+length = 2.0
+size = 0.06
+
+[[poles]]
+id = "X"
+shape = "square"
+p0 = [-1.0, -0.6888, 1.2397]
+dir = [1.0, 0.0, 0.0]
+length = 2.0
+size = 0.06
+roll_deg = 30.0
+
+[[footholds]]
+id = "B"
+pole = "H"
+t = 1.0
+gamma_deg = 90.0
+"#;
+
+pub fn to_ppose(iso: &Isometry3<f64>) -> PPose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.coords;
+    PPose::from_parts(
+        PVec::new(t.x, t.y, t.z),
+        PRot::from_xyzw(q.x, q.y, q.z, q.w),
+    )
+}
+
+/// URDF collision shapes in parry form: (link, shape, pose in the link frame). URDF cylinders
+/// run along z, parry's along y.
+pub fn robot_shapes(r: &Robot) -> Vec<(usize, Box<dyn PShape>, Isometry3<f64>)> {
+    let y_to_z = Isometry3::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
+    let mut out: Vec<(usize, Box<dyn PShape>, Isometry3<f64>)> = Vec::new();
+    for (i, l) in r.links.iter().enumerate() {
+        for (s, o) in &l.shapes {
+            let (shape, pose): (Box<dyn PShape>, Isometry3<f64>) = match s {
+                Shape::Box { half } => {
+                    (Box::new(Cuboid::new(PVec::new(half.x, half.y, half.z))), *o)
+                }
+                Shape::Cylinder { radius, length } => {
+                    (Box::new(Cylinder::new(length / 2.0, *radius)), o * y_to_z)
+                }
+                Shape::Sphere { radius } => (Box::new(Ball::new(*radius)), *o),
+            };
+            out.push((i, shape, pose));
+        }
+    }
+    out
+}
+
+/// A pole as a parry solid in the world, from the world module's section frame.
+pub fn pole_shape(p: &Pole) -> (Box<dyn PShape>, Isometry3<f64>) {
+    let rot = nalgebra::UnitQuaternion::from_rotation_matrix(&p.section_rotation());
+    let pose = Isometry3::from_parts(p.point(p.length / 2.0).coords.into(), rot);
+    match p.shape {
+        PoleShape::Square => (
+            Box::new(Cuboid::new(PVec::new(
+                p.length / 2.0,
+                p.size / 2.0,
+                p.size / 2.0,
+            ))),
+            pose,
+        ),
+        // parry's cylinder axis is y: turn y onto the section's x.
+        PoleShape::Cylinder => (
+            Box::new(Cylinder::new(p.length / 2.0, p.size / 2.0)),
+            pose * Isometry3::rotation(Vector3::z() * -std::f64::consts::FRAC_PI_2),
+        ),
+    }
+}
