@@ -168,6 +168,34 @@ pub enum ClimbError {
     BaseLink(String),
 }
 
+/// `verify_samples` with every frame forwarded to the climb observer on the climb's clock
+/// (`at` = leg index, start time, whether this is a switch hold); a `Break` sets `stop`.
+#[allow(clippy::too_many_arguments)]
+fn run_leg(
+    sim: &mut Simulation,
+    step_id: &str,
+    samples: &[Sample],
+    target: &Isometry3<f64>,
+    verdict: &dyn Fn(&[f64]) -> bool,
+    at: (usize, f64, bool),
+    observer: &mut dyn FnMut(&ClimbEvent) -> ControlFlow<()>,
+    stop: &mut bool,
+) -> Result<VerifyReport, SimError> {
+    let (index, t0, switching) = at;
+    verify_samples(sim, step_id, samples, target, verdict, &mut |f| {
+        let g = StepFrame {
+            time: t0 + f.time,
+            ..*f
+        };
+        *stop |= observer(&ClimbEvent::Frame {
+            index,
+            frame: &g,
+            switching,
+        })
+        .is_break();
+    })
+}
+
 /// Largest position and rotation change of corresponding poses, and the index of the worst.
 fn max_jump(a: &[Isometry3<f64>], b: &[Isometry3<f64>]) -> (f64, f64, usize) {
     let mut out = (0.0, 0.0, 0);
@@ -249,24 +277,15 @@ pub fn verify_climb<'a>(
             }];
             let released = frame_of(legs[prev_index].base_foothold)?;
             let t0 = time;
-            let hold = verify_samples(
+            let hold = run_leg(
                 &mut hold_sim,
                 &leg.step.id,
                 &hold_samples,
                 &released,
                 verdict.as_ref(),
-                &mut |f| {
-                    let g = StepFrame {
-                        time: t0 + f.time,
-                        ..*f
-                    };
-                    stop |= observer(&ClimbEvent::Frame {
-                        index,
-                        frame: &g,
-                        switching: true,
-                    })
-                    .is_break();
-                },
+                (index, t0, true),
+                observer,
+                &mut stop,
             )?;
             time += hold.sim_time_s;
             let q_hold = hold_sim.joint_positions();
@@ -298,24 +317,15 @@ pub fn verify_climb<'a>(
             switches.push(report);
         }
         let t0 = time;
-        let report = verify_samples(
+        let report = run_leg(
             &mut sim,
             &leg.step.id,
             &samples,
             &target,
             verdict.as_ref(),
-            &mut |f| {
-                let g = StepFrame {
-                    time: t0 + f.time,
-                    ..*f
-                };
-                stop |= observer(&ClimbEvent::Frame {
-                    index,
-                    frame: &g,
-                    switching: false,
-                })
-                .is_break();
-            },
+            (index, t0, false),
+            observer,
+            &mut stop,
         )?;
         time += report.sim_time_s;
         stop |= observer(&ClimbEvent::LegEnd {
