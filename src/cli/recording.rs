@@ -160,13 +160,14 @@ impl Recording {
         base_frame: &Isometry3<f64>,
     ) {
         let t = self.offset + f.time;
-        let names = self.joint_names.clone();
         let due = self.rec.as_ref().is_some_and(|r| r.tf_due(t));
         if due {
-            let frames: Vec<FramePose> = f
-                .link_names
+            let names = self.joint_names.clone();
+            let link_names = f.link_names();
+            let link_poses = f.link_poses();
+            let frames: Vec<FramePose> = link_names
                 .iter()
-                .zip(f.link_poses)
+                .zip(&link_poses)
                 .map(|(n, p)| FramePose {
                     parent: "world",
                     child: n.as_str(),
@@ -174,22 +175,22 @@ impl Recording {
                 })
                 .collect();
             self.with(|r| r.log_tf(t, &frames));
+            let (qd, effort) = (f.qd(), f.effort());
             let js = JointSample {
                 names: &names,
                 planned: f.q_planned,
                 actual: f.q,
-                velocity: f.qd,
-                effort: f.effort,
+                velocity: &qd,
+                effort: &effort,
             };
             self.with(|r| r.log_joint_states(t, &js));
             let err: Vec<f64> = f.q_planned.iter().zip(f.q).map(|(a, b)| a - b).collect();
             let swing = base.other().grasp_link();
             let planned = base_frame * robot.swing_pose(base, f.q_planned);
-            let actual = f
-                .link_names
+            let actual = link_names
                 .iter()
                 .position(|n| n == swing)
-                .map(|i| f.link_poses[i])
+                .map(|i| link_poses[i])
                 .unwrap_or(planned);
             let ts = TrackingSample {
                 names: &names,

@@ -13,19 +13,17 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-/// What a recorder gets after every physics step.
+/// What a recorder gets after every physics step. What only a recorder reads (velocities,
+/// motor efforts, link poses) is computed on demand, so a recorder that logs at 100 Hz does
+/// not pay for it at 1 kHz.
 pub struct StepFrame<'a> {
     /// Simulated time at the end of the step, seconds (0 = the plan's first sample).
     pub time: f64,
     /// The plan's configuration at `time` (the motor target).
     pub q_planned: &'a [f64],
+    /// The plan's velocity at `time` (the motor's feed-forward).
+    pub qd_planned: &'a [f64],
     pub q: &'a [f64],
-    pub qd: &'a [f64],
-    /// Estimated motor torques, N·m (see [`Simulation::motor_efforts`]).
-    pub effort: &'a [f64],
-    pub link_names: &'a [String],
-    /// World poses of `link_names` (original URDF frames).
-    pub link_poses: &'a [Isometry3<f64>],
     pub contacts: &'a [Contact],
     pub near_misses: &'a [NearMiss],
     pub clearance: &'a StepClearance,
@@ -33,6 +31,28 @@ pub struct StepFrame<'a> {
     pub planner_in_collision: bool,
     /// The plan has ended and the final configuration is being held.
     pub settling: bool,
+    pub sim: &'a Simulation,
+}
+
+impl StepFrame<'_> {
+    /// Joint velocities, rad/s.
+    pub fn qd(&self) -> Vec<f64> {
+        self.sim.joint_velocities()
+    }
+
+    /// Estimated motor torques, N·m (see [`Simulation::motor_efforts`]).
+    pub fn effort(&self) -> Vec<f64> {
+        self.sim.motor_efforts(self.q_planned, self.qd_planned)
+    }
+
+    /// World poses of [`Self::link_names`] (original URDF frames).
+    pub fn link_poses(&self) -> Vec<Isometry3<f64>> {
+        self.sim.link_poses()
+    }
+
+    pub fn link_names(&self) -> &[String] {
+        self.sim.link_names()
+    }
 }
 
 /// One (link, other) pair that touched, over the whole run.
@@ -190,8 +210,7 @@ pub fn verify_samples(
     )
 }
 
-/// [`verify_samples`] with an optional observer: without one, what only a recorder reads
-/// (joint velocities, motor efforts, link poses) is not computed.
+/// [`verify_samples`] with an optional observer.
 pub fn verify_samples_with(
     sim: &mut Simulation,
     step_id: &str,
@@ -205,6 +224,7 @@ pub fn verify_samples_with(
     let cfg: SimConfig = sim.config().clone();
     let wall = Instant::now();
     sim.set_configuration(&samples[0].q)?;
+    sim.reset_clearance_minima();
     let t0 = samples[0].t;
     let duration = samples[samples.len() - 1].t - t0;
     let n_motion = (duration / cfg.dt - 1e-9).ceil().max(0.0) as usize;
@@ -292,22 +312,17 @@ pub fn verify_samples_with(
         }
 
         if let Some(observer) = observer.as_mut() {
-            let qd = sim.joint_velocities();
-            let effort = sim.motor_efforts(&q_t, &qd_t);
-            let poses = sim.link_poses();
             observer(&StepFrame {
                 time,
                 q_planned: &q_t,
+                qd_planned: &qd_t,
                 q: &q,
-                qd: &qd,
-                effort: &effort,
-                link_names: sim.link_names(),
-                link_poses: &poses,
-                contacts: step_contacts,
+                contacts: sim.contacts_this_step(),
                 near_misses: sim.near_misses(),
                 clearance: &clearance,
                 planner_in_collision: planner,
                 settling: k >= n_motion,
+                sim,
             });
         }
     }
