@@ -15,7 +15,7 @@ use serde_json::json;
 use super::plan::{plan_all, plan_file, requests};
 use super::recording::Recording;
 use super::{PlannerArgs, Select, load, print_json};
-use trussclimb::collision::Checker;
+use trussclimb::collision::{Checker, CoherentChecker, DEFAULT_HEADROOM};
 use trussclimb::plan::file::{FORMAT, PlanFile, PlanStep};
 use trussclimb::robot::Robot;
 use trussclimb::sim::climb::{
@@ -211,6 +211,20 @@ fn print_report(r: &VerifyReport) {
     );
 }
 
+/// The planner's checker as the verdict on every simulated configuration: a full check only
+/// where the motion bounds since the last one cannot prove the configuration free.
+fn planner_verdict<'a>(
+    robot: &'a Robot,
+    world: &World,
+    base: Gripper,
+    base_foothold: usize,
+    margin: f64,
+) -> PlannerVerdict<'a> {
+    let checker = Checker::new(robot, world, base, base_foothold, margin);
+    let c = RefCell::new(CoherentChecker::new(checker, DEFAULT_HEADROOM));
+    Box::new(move |q: &[f64]| c.borrow_mut().in_collision(robot, q))
+}
+
 /// A climb plan as one physics run ([`verify_climb`]): the recording's time and `/tf` run on
 /// across base switches, and every `/climb/step` mark names the holding gripper and foothold.
 #[allow(clippy::too_many_arguments)]
@@ -225,16 +239,8 @@ fn run_climb(
     json_out: bool,
 ) -> Result<ClimbReport> {
     let legs = ClimbLeg::from_plan(world, plan)?;
-    let checkers = |k: usize| -> PlannerVerdict<'_> {
-        let c = RefCell::new(Checker::new(
-            robot,
-            world,
-            legs[k].base,
-            legs[k].base_foothold,
-            margin,
-        ));
-        Box::new(move |q: &[f64]| c.borrow_mut().in_collision(robot, q))
-    };
+    let checkers =
+        |k: usize| planner_verdict(robot, world, legs[k].base, legs[k].base_foothold, margin);
     let marks: Vec<String> = legs
         .iter()
         .map(|l| {
@@ -427,8 +433,7 @@ pub fn run(
             let base = base_of(step)?;
             let base_fh = foothold_at(&world, &step.base_pose, "base_pose", &step.id)?;
             let to_fh = foothold_at(&world, &step.to_pose, "to_pose", &step.id)?;
-            let checker = RefCell::new(Checker::new(&robot, &world, base, base_fh, opts.margin));
-            let verdict = |q: &[f64]| checker.borrow_mut().in_collision(&robot, q);
+            let verdict = planner_verdict(&robot, &world, base, base_fh, opts.margin);
             let base_frame = world.footholds[base_fh].frame;
             let gait = gait_of(&world, base_fh, step);
             let path: Vec<nalgebra::Point3<f64>> = step
