@@ -1,8 +1,10 @@
 //! Exact parry distances between the URDF collision shapes at the simulated poses, and
-//! between them and the poles: the independent geometric judge of every step. Pairs whose
-//! AABBs are farther apart than a margin are bounded below by the AABB gap instead, and a pair
-//! that has barely moved since its last exact query is bounded below by that distance minus
-//! how far the shape can have moved (temporal coherence, within a tolerance).
+//! between them and the poles: the independent geometric judge of every step. An exact query
+//! is made only where its answer matters: where the pair might touch (bound ≤ 0) or might
+//! lower the minimum clearance of its link or pole over the run so far, below the margin.
+//! Elsewhere a lower bound stands in: the pair's last value minus how far its shapes can have
+//! moved since, or the AABB gap; and a pair that has barely moved since its last exact query
+//! gets that distance minus the motion (temporal coherence, within a tolerance).
 
 use rapier3d::parry::bounding_volume::Aabb;
 use rapier3d::parry::query;
@@ -28,6 +30,21 @@ enum Pair {
     },
 }
 
+/// The other side of a cluster: a pole (index into the model's poles) or a robot body.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Side {
+    Pole(usize),
+    Body(usize),
+}
+
+/// The pairs of one robot body against one pole or one other body, `pairs[range]`: bounded
+/// as a whole from the bodies' bounding spheres before any pair is looked at.
+struct Cluster {
+    body_a: usize,
+    other: Side,
+    range: std::ops::Range<usize>,
+}
+
 /// The last exact distance of a pair and the pose of robot collider `a` in the frame of the
 /// other side at that moment.
 #[derive(Clone, Copy)]
@@ -36,15 +53,15 @@ struct Exact {
     relative: Pose,
 }
 
-/// A pair last found farther apart than the margin: that lower bound and the summed travel
-/// of its colliders at that moment (bound −∞: not known to be far).
+/// A pair's last value (exact or a lower bound) and the summed travel of its colliders at
+/// that moment (bound −∞: never measured).
 #[derive(Clone, Copy)]
-struct Far {
+struct Last {
     bound: f64,
     travel: f64,
 }
 
-const NOT_FAR: Far = Far {
+const UNKNOWN: Last = Last {
     bound: f64::NEG_INFINITY,
     travel: 0.0,
 };
@@ -58,9 +75,16 @@ struct State {
     previous: Vec<Pose>,
     /// Per robot collider: the sum of its motion bounds over the queries so far, metres.
     travel: Vec<f64>,
+    /// The same per robot body, from its bounding sphere.
+    body_previous: Vec<Pose>,
+    body_travel: Vec<f64>,
+    cluster_last: Vec<Last>,
     aabbs: Vec<Option<Aabb>>,
     exact: Vec<Option<Exact>>,
-    far: Vec<Far>,
+    last: Vec<Last>,
+    /// Minimum clearance per body and per pole over the queries since the last reset.
+    run_body: Vec<f64>,
+    run_pole: Vec<f64>,
     exact_queries: usize,
 }
 
@@ -73,15 +97,20 @@ pub struct ClearanceModel {
     /// (pole index, shape, world pose)
     poles: Vec<(usize, SharedShape, Pose)>,
     pole_aabbs: Vec<Aabb>,
+    /// Sorted by cluster.
     pairs: Vec<Pair>,
+    clusters: Vec<Cluster>,
+    /// Bounding sphere of each body's colliders, in the body frame.
+    body_spheres: Vec<(Vector, f32)>,
     n_bodies: usize,
     margin: f32,
     tolerance: f32,
     state: RefCell<State>,
 }
 
-/// Minimum signed clearances of one configuration, metres (negative: penetration depth).
-/// Exact where below the margin; otherwise a lower bound (the AABB gap, ≥ margin).
+/// Minimum signed clearances of one configuration, metres (negative: penetration depth):
+/// lower bounds, exact where ≤ 0 and where they set a new minimum of the run below the
+/// margin (so the minima over the run are exact below the margin, within the tolerance).
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct StepClearance {
     /// Per robot body: min over poles and non-adjacent links.
@@ -126,18 +155,59 @@ impl ClearanceModel {
                 }
             }
         }
+        let side = |p: &Pair| match *p {
+            Pair::Pole {
+                body_a, pole_id, ..
+            } => (body_a, Side::Pole(pole_id)),
+            Pair::Link { body_a, body_b, .. } => (body_a, Side::Body(body_b)),
+        };
+        pairs.sort_by_key(side);
+        let mut clusters: Vec<Cluster> = Vec::new();
+        for (k, p) in pairs.iter().enumerate() {
+            let (body_a, other) = side(p);
+            match clusters.last_mut() {
+                Some(c) if c.body_a == body_a && c.other == other => c.range.end = k + 1,
+                _ => clusters.push(Cluster {
+                    body_a,
+                    other,
+                    range: k..k + 1,
+                }),
+            }
+        }
         let pole_aabbs = poles.iter().map(|(_, s, p)| s.compute_aabb(p)).collect();
-        let spheres = robot
+        let spheres: Vec<(Vector, f32)> = robot
             .iter()
             .map(|(_, s, _)| {
                 let b = s.compute_local_bounding_sphere();
                 (b.center(), b.radius())
             })
             .collect();
+        let n_bodies = adjacent.len();
+        let body_spheres = (0..n_bodies)
+            .map(|k| {
+                let mine: Vec<(Vector, f32)> = robot
+                    .iter()
+                    .zip(&spheres)
+                    .filter(|((body, _, _), _)| *body == k)
+                    .map(|((_, _, local), (c, r))| (local.transform_point(*c), *r))
+                    .collect();
+                let n = mine.len().max(1) as f32;
+                let centre = mine.iter().map(|(c, _)| *c).sum::<Vector>() / n;
+                let radius = mine
+                    .iter()
+                    .map(|(c, r)| (*c - centre).length() + r)
+                    .fold(0.0, f32::max);
+                (centre, radius)
+            })
+            .collect();
         let state = State {
             travel: vec![0.0; robot.len()],
+            body_travel: vec![0.0; n_bodies],
+            cluster_last: vec![UNKNOWN; clusters.len()],
             exact: vec![None; pairs.len()],
-            far: vec![NOT_FAR; pairs.len()],
+            last: vec![UNKNOWN; pairs.len()],
+            run_body: vec![f64::INFINITY; adjacent.len()],
+            run_pole: vec![f64::INFINITY; poles.len()],
             ..State::default()
         };
         ClearanceModel {
@@ -146,7 +216,9 @@ impl ClearanceModel {
             poles,
             pole_aabbs,
             pairs,
-            n_bodies: adjacent.len(),
+            clusters,
+            body_spheres,
+            n_bodies,
             margin: margin as f32,
             tolerance: 0.0,
             state: RefCell::new(state),
@@ -160,17 +232,25 @@ impl ClearanceModel {
         self
     }
 
-    /// Exact parry queries so far (the rest were AABB gaps or coherence bounds).
+    /// Exact parry queries so far (the rest were AABB gaps or motion bounds).
     pub fn exact_queries(&self) -> usize {
         self.state.borrow().exact_queries
     }
 
-    /// Clearances with the robot bodies at `body_poses` (world). A pair beyond the margin
-    /// gets a lower bound ≥ margin: its AABB gap, or its last such bound minus how far both
-    /// colliders can have travelled since. Below the margin a pair gets its exact signed
-    /// distance, or, when collider `a` has moved by at most the tolerance relative to the
-    /// other side since the pair's last exact query and the bound stays above the tolerance,
-    /// that distance minus the motion bound (never above the exact one).
+    /// Starts a new run: the minima that decide which pairs need an exact query are forgotten.
+    pub fn reset_minima(&self) {
+        let mut s = self.state.borrow_mut();
+        s.run_body.fill(f64::INFINITY);
+        s.run_pole.fill(f64::INFINITY);
+    }
+
+    /// Clearances with the robot bodies at `body_poses` (world). A pair gets a lower bound —
+    /// its last value minus how far both colliders can have travelled since, else its AABB
+    /// gap — when that bound exceeds the margin, or is positive and not below the minima of
+    /// the run so far of its link and of its pole or other link. Otherwise it gets its exact
+    /// signed distance or, when collider `a` has moved by at most the tolerance relative to
+    /// the other side since the pair's last exact query and the bound stays above the
+    /// tolerance, that distance minus the motion bound (never above the exact one).
     pub fn compute(&self, body_poses: &[Pose]) -> StepClearance {
         let mut out = StepClearance::default();
         self.compute_into(body_poses.iter().copied(), &mut out);
@@ -186,9 +266,14 @@ impl ClearanceModel {
             poses,
             previous,
             travel,
+            body_previous,
+            body_travel,
+            cluster_last,
             aabbs,
             exact,
-            far,
+            last,
+            run_body,
+            run_pole,
             exact_queries,
         } = &mut *guard;
         bodies.clear();
@@ -201,6 +286,12 @@ impl ClearanceModel {
             }
         }
         previous.clone_from(poses);
+        if body_previous.len() == bodies.len() {
+            for (k, (from, to)) in body_previous.iter().zip(bodies.iter()).enumerate() {
+                body_travel[k] += motion_bound(from, to, self.body_spheres[k]) as f64;
+            }
+        }
+        body_previous.clone_from(bodies);
         aabbs.clear();
         aabbs.resize(poses.len(), None);
         let StepClearance {
@@ -211,69 +302,95 @@ impl ClearanceModel {
         per_pole.clear();
         per_pole.resize(self.poles.len(), f64::INFINITY);
         let margin = self.margin as f64;
-        for (k, pair) in self.pairs.iter().enumerate() {
-            let (a, travelled) = match *pair {
-                Pair::Pole { a, .. } => (a, travel[a]),
-                Pair::Link { a, b, .. } => (a, travel[a] + travel[b]),
+        for (ci, cluster) in self.clusters.iter().enumerate() {
+            let body_a = cluster.body_a;
+            let (run_other, travelled) = match cluster.other {
+                Side::Pole(p) => (run_pole[p], body_travel[body_a]),
+                Side::Body(b) => (run_body[b], body_travel[body_a] + body_travel[b]),
             };
-            let lb = far[k].bound - (travelled - far[k].travel);
-            let d = if lb > margin {
+            let run_own = run_body[body_a];
+            // Neither a possible contact nor a possible new minimum of the run.
+            let skip = |lb: f64, best: f64| {
+                lb > margin || (lb > 0.0 && lb >= run_other.min(best) && lb >= run_own.min(best))
+            };
+            let lb = cluster_last[ci].bound - (travelled - cluster_last[ci].travel);
+            let d = if skip(lb, f64::INFINITY) {
                 lb
             } else {
-                let mut aabb = |i: usize| {
-                    *aabbs[i].get_or_insert_with(|| world_aabb(&*self.robot[i].1, &poses[i]))
-                };
-                let aabb_a = aabb(a);
-                let (shape_b, pose_b, aabb_b) = match *pair {
-                    Pair::Pole { pole, .. } => {
-                        let (_, s, p) = &self.poles[pole];
-                        (s, p, self.pole_aabbs[pole])
-                    }
-                    Pair::Link { b, .. } => (&self.robot[b].1, &poses[b], aabb(b)),
-                };
-                let gap = aabb_gap(&aabb_a, &aabb_b);
-                if gap > self.margin {
-                    far[k] = Far {
-                        bound: gap as f64,
-                        travel: travelled,
+                let mut best = f64::INFINITY;
+                for k in cluster.range.clone() {
+                    let pair = self.pairs[k];
+                    let (a, pair_travelled) = match pair {
+                        Pair::Pole { a, .. } => (a, travel[a]),
+                        Pair::Link { a, b, .. } => (a, travel[a] + travel[b]),
                     };
-                    gap as f64
-                } else {
-                    far[k] = NOT_FAR;
-                    let cached = &mut exact[k];
-                    let relative = pose_b.inv_mul(&poses[a]);
-                    let bound = cached.and_then(|c| {
-                        let moved = motion_bound(&c.relative, &relative, self.spheres[a]);
-                        let lb = c.distance - moved;
-                        (moved <= self.tolerance && lb > self.tolerance).then_some(lb)
-                    });
-                    match bound {
-                        Some(lb) => lb.max(gap) as f64,
-                        None => {
-                            *exact_queries += 1;
-                            let d =
-                                signed_distance(&poses[a], &*self.robot[a].1, pose_b, &**shape_b);
-                            *cached = Some(Exact {
-                                distance: d as f32,
-                                relative,
+                    let lb = last[k].bound - (pair_travelled - last[k].travel);
+                    let d = if skip(lb, best) {
+                        lb
+                    } else {
+                        let mut aabb = |i: usize| {
+                            *aabbs[i]
+                                .get_or_insert_with(|| world_aabb(&*self.robot[i].1, &poses[i]))
+                        };
+                        let aabb_a = aabb(a);
+                        let (shape_b, pose_b, aabb_b) = match pair {
+                            Pair::Pole { pole, .. } => {
+                                let (_, s, p) = &self.poles[pole];
+                                (s, p, self.pole_aabbs[pole])
+                            }
+                            Pair::Link { b, .. } => (&self.robot[b].1, &poses[b], aabb(b)),
+                        };
+                        let gap = aabb_gap(&aabb_a, &aabb_b) as f64;
+                        let d = if skip(gap, best) {
+                            gap
+                        } else {
+                            let cached = &mut exact[k];
+                            let relative = pose_b.inv_mul(&poses[a]);
+                            let bound = cached.and_then(|c| {
+                                let moved = motion_bound(&c.relative, &relative, self.spheres[a]);
+                                let lb = c.distance - moved;
+                                (moved <= self.tolerance && lb > self.tolerance).then_some(lb)
                             });
-                            d
-                        }
-                    }
+                            match bound {
+                                Some(lb) => (lb as f64).max(gap),
+                                None => {
+                                    *exact_queries += 1;
+                                    let d = signed_distance(
+                                        &poses[a],
+                                        &*self.robot[a].1,
+                                        pose_b,
+                                        &**shape_b,
+                                    );
+                                    *cached = Some(Exact {
+                                        distance: d as f32,
+                                        relative,
+                                    });
+                                    d
+                                }
+                            }
+                        };
+                        last[k] = Last {
+                            bound: d,
+                            travel: pair_travelled,
+                        };
+                        d
+                    };
+                    best = best.min(d);
                 }
+                cluster_last[ci] = Last {
+                    bound: best,
+                    travel: travelled,
+                };
+                best
             };
-            let (body_a, other) = match *pair {
-                Pair::Pole {
-                    body_a, pole_id, ..
-                } => (body_a, &mut per_pole[pole_id]),
-                Pair::Link { body_a, body_b, .. } => (body_a, &mut per_body[body_b]),
+            let (other, run_other) = match cluster.other {
+                Side::Pole(p) => (&mut per_pole[p], &mut run_pole[p]),
+                Side::Body(b) => (&mut per_body[b], &mut run_body[b]),
             };
-            if d < *other {
-                *other = d;
-            }
-            if d < per_body[body_a] {
-                per_body[body_a] = d;
-            }
+            *other = other.min(d);
+            *run_other = run_other.min(d);
+            per_body[body_a] = per_body[body_a].min(d);
+            run_body[body_a] = run_body[body_a].min(d);
         }
         out.min = out.per_body.iter().copied().fold(f64::INFINITY, f64::min);
     }
@@ -372,16 +489,21 @@ mod tests {
     }
 
     #[test]
-    fn coherent_clearance_is_a_lower_bound_within_tolerance_of_brute_force_on_a_smooth_path() {
+    fn lazy_clearance_bounds_each_step_and_has_the_run_minima_of_brute_force_on_a_smooth_path() {
         // Balls and boxes, whose parry distances are exact (GJK on a cylinder is not, to
-        // ~0.3 mm in f32): body 1, a ball off its body origin, turns and sweeps past body 0,
-        // through contact, and past a near and a far pole.
+        // ~0.3 mm in f32): body 1, a ball and a box off its body origin, turns and sweeps
+        // past body 0, through contact, and past a near and a far pole.
         let robot = vec![
             (0, SharedShape::cuboid(0.05, 0.02, 0.1), Pose::IDENTITY),
             (
                 1,
                 SharedShape::ball(0.04),
                 Pose::translation(0.05, 0.0, 0.0),
+            ),
+            (
+                1,
+                SharedShape::cuboid(0.02, 0.03, 0.01),
+                Pose::new(Vector::new(-0.06, 0.02, 0.0), Vector::new(0.0, 0.0, 0.5)),
             ),
         ];
         let poles = vec![
@@ -408,6 +530,8 @@ mod tests {
         )
         .with_tolerance(tol);
         let (mut worst_above, mut worst_below, mut far_below_margin) = (0.0f64, 0.0f64, 0);
+        // Minima so far per body then per pole: brute force, and the model's.
+        let (mut run_brute, mut run_got) = ([f64::INFINITY; 4], [f64::INFINITY; 4]);
         let n = 4000;
         for i in 0..n {
             let u = i as f32 / n as f32;
@@ -429,14 +553,18 @@ mod tests {
                     per_pole[p] = per_pole[p].min(d);
                 }
             }
-            let d = signed_distance(&pose(0), &*robot[0].1, &pose(1), &*robot[1].1);
-            per_body = [per_body[0].min(d), per_body[1].min(d)];
-            for (x, y) in per_body
-                .iter()
-                .zip(&got.per_body)
-                .chain(per_pole.iter().zip(&got.per_pole))
-            {
+            for k in 1..robot.len() {
+                let d = signed_distance(&pose(0), &*robot[0].1, &pose(k), &*robot[k].1);
+                per_body = [per_body[0].min(d), per_body[1].min(d)];
+            }
+            let brute = per_body.iter().chain(&per_pole);
+            let model = got.per_body.iter().chain(&got.per_pole);
+            for (k, (x, y)) in brute.zip(model).enumerate() {
                 worst_above = worst_above.max(y - x);
+                run_brute[k] = run_brute[k].min(*x);
+                run_got[k] = run_got[k].min(*y);
+            }
+            for (x, y) in run_brute.iter().zip(&run_got) {
                 if *x < margin {
                     worst_below = worst_below.max(x - y);
                 } else if *y < margin - 1e-6 {
@@ -446,10 +574,10 @@ mod tests {
             let brute_min = per_body[0].min(per_body[1]);
             assert_eq!(brute_min <= 0.0, got.min <= 0.0, "step {i}: {got:?}");
         }
-        let pair_queries = n * 5;
+        let pair_queries = n * 8;
         println!(
-            "exact queries {} of {pair_queries} pair evaluations, worst {worst_below:.2e} m \
-             below, {worst_above:.2e} m above",
+            "exact queries {} of {pair_queries} pair evaluations; run minima {run_brute:?}, \
+             worst {worst_below:.2e} m below them, steps {worst_above:.2e} m above",
             model.exact_queries()
         );
         assert!(worst_above <= 1e-6, "{worst_above}");

@@ -628,8 +628,9 @@ impl Simulation {
         self.started_events
     }
 
-    /// Exact parry distances between the URDF collision shapes and the poles at the current
-    /// poses (non-adjacent link pairs and link–pole pairs; the held pair excluded).
+    /// Parry clearances between the URDF collision shapes and the poles at the current poses
+    /// (non-adjacent link pairs and link–pole pairs; the held pair excluded): exact where ≤ 0
+    /// or a new minimum since [`Self::reset_clearance_minima`], else lower bounds.
     pub fn clearance(&self) -> StepClearance {
         let mut out = StepClearance::default();
         self.clearance_into(&mut out);
@@ -643,6 +644,12 @@ impl Simulation {
             self.bodies.iter().map(|b| *bodies[b.handle].position()),
             out,
         );
+    }
+
+    /// Starts a new run of [`Self::clearance`] queries (see [`StepClearance`]): the minima
+    /// that decide which pairs need exact distances are forgotten.
+    pub fn reset_clearance_minima(&self) {
+        self.clearance.reset_minima();
     }
 
     /// Exact parry distance queries made by [`Self::clearance`] so far (the other pairs got
