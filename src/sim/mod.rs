@@ -52,6 +52,10 @@ pub struct SimConfig {
     pub final_orientation_tol: f64,
     /// rapier solver iterations per step.
     pub solver_iterations: usize,
+    /// rapier's contact prediction distance, metres: pairs closer than this are in the narrow
+    /// phase, and reported as near misses while apart. It must exceed a link's motion in one
+    /// step (under 1 mm at the joint speed limits); 5 mm costs ~6% less than rapier's 2 cm.
+    pub prediction_distance: f64,
 }
 
 impl Default for SimConfig {
@@ -69,13 +73,19 @@ impl Default for SimConfig {
             final_position_tol: 2e-3,
             final_orientation_tol: 1f64.to_radians(),
             solver_iterations: 1,
+            prediction_distance: 0.005,
         }
     }
 }
 
 impl SimConfig {
     fn validate(&self) -> Result<(), SimError> {
-        let positive = [self.dt, self.stiffness, self.effort_scale];
+        let positive = [
+            self.dt,
+            self.stiffness,
+            self.effort_scale,
+            self.prediction_distance,
+        ];
         let non_negative = [
             self.settle_s,
             self.damping,

@@ -180,6 +180,7 @@ impl Simulation {
         ip.num_solver_iterations = cfg.solver_iterations;
         // Recycled pairs keep last update's contact distances; the CONTACT test needs fresh ones.
         ip.contact_recycling = false;
+        ip.normalized_prediction_distance = cfg.prediction_distance as f32;
 
         let handles = urdf_robot.insert_using_multibody_joints(
             &mut pipeline.bodies,
@@ -194,9 +195,42 @@ impl Simulation {
         for (k, lh) in handles.links.iter().enumerate() {
             let t = body_links[k];
             let group = tree.group[t];
+            let mut parts = Vec::new();
             for ch in &lh.colliders {
-                owners.insert(ch.handle, Owner::Body(k));
-                let co = &mut pipeline.colliders[ch.handle];
+                let co = &pipeline.colliders[ch.handle];
+                let local = co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
+                robot_colliders.push((k, co.shared_shape().clone(), local));
+                parts.push((local, co.shared_shape().clone()));
+            }
+            // One compound collider per body: the same shapes, less broad-phase and AABB
+            // work for rapier (measured: ~10% of a Climbot-5D step).
+            let handles_k: Vec<ColliderHandle> = if parts.len() > 1 {
+                for ch in &lh.colliders {
+                    pipeline.colliders.remove(
+                        ch.handle,
+                        &mut pipeline.islands,
+                        &mut pipeline.bodies,
+                        &mut pipeline.soft_bodies,
+                        false,
+                    );
+                }
+                let co = ColliderBuilder::compound(parts)
+                    .density(0.0)
+                    .active_events(
+                        ActiveEvents::COLLISION_EVENTS | ActiveEvents::CONTACT_FORCE_EVENTS,
+                    )
+                    .build();
+                vec![
+                    pipeline
+                        .colliders
+                        .insert_with_parent(co, lh.body, &mut pipeline.bodies),
+                ]
+            } else {
+                lh.colliders.iter().map(|c| c.handle).collect()
+            };
+            for h in handles_k {
+                owners.insert(h, Owner::Body(k));
+                let co = &mut pipeline.colliders[h];
                 if group == tree.group[base_link] {
                     // The base gripper is fixed like the poles: fixed–fixed pairs must be seen.
                     co.set_active_collision_types(
@@ -204,8 +238,6 @@ impl Simulation {
                     );
                     co.set_collision_groups(BASE_GRIPPER_GROUPS);
                 }
-                let local = co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
-                robot_colliders.push((k, co.shared_shape().clone(), local));
             }
             bodies.push(BodySlot {
                 name: tree.names[t].clone(),
