@@ -195,16 +195,17 @@ impl Pair<'_> {
         roots.iter().copied().find(|&x| self.admissible(y, x))
     }
 
-    /// The largest `y ≤ y_cap` from which some `x ≤ x_cap` is admissible. The admissible `y`
-    /// form an interval `[0, ·]` (if `(y, x)` is admissible so is `(λy, λx)`, λ < 1), found by
-    /// bisection.
+    /// The largest `y ≤ y_cap` from which some `x ≤ x_cap` is admissible, to a relative
+    /// 1e-7 (from below, so always admissible; far finer than the 1e-4 at which the rates are
+    /// tested locally maximal). The admissible `y` form an interval `[0, ·]` (if `(y, x)` is
+    /// admissible so is `(λy, λx)`, λ < 1), found by bisection.
     fn largest_controllable(&self, x_cap: f64, y_cap: f64, roots: &mut Vec<f64>) -> f64 {
         let mut ok = |y: f64| self.largest_rate(y, x_cap, roots).is_some();
         if ok(y_cap) {
             return y_cap;
         }
         let (mut lo, mut hi) = (0.0, y_cap);
-        while hi - lo > 1e-13 * hi {
+        while hi - lo > 1e-7 * hi {
             let mid = 0.5 * (lo + hi);
             if ok(mid) { lo = mid } else { hi = mid }
         }
