@@ -12,6 +12,8 @@
 //! clearances allow (never more than `sweep` = 2 × margin near obstacles): the motion is
 //! proven free in the capsule model, not only at samples.
 
+use foldhash::fast::FixedState;
+use std::collections::HashSet;
 use std::time::{Duration, Instant};
 
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
@@ -62,6 +64,9 @@ pub struct MotionStats {
     pub edges_colliding: u64,
     /// Edges whose task-space interpolation failed and that were joint-space segments instead.
     pub joint_fallbacks: u64,
+    /// Segments of the final path that no earlier check had proven (0 unless a stage is
+    /// defective; they are checked then).
+    pub unproven_segments: u64,
     #[serde(skip)]
     pub ik_time: Duration,
     #[serde(skip)]
@@ -81,8 +86,23 @@ pub struct Motion<'a> {
     ik: IkSolutions,
     waypoints: Vec<[f64; MAX_DOF]>,
     budgets: Vec<f64>,
+    /// Every joint segment a polyline check has proven free (exact endpoints, either order).
+    proven: HashSet<SegmentKey, FixedState>,
     /// Measure IK and collision time (costs two clock reads per call).
     pub timed: bool,
+}
+
+/// A joint segment by the bits of its endpoints, the smaller end first.
+type SegmentKey = [u64; 2 * MAX_DOF];
+
+fn segment_key(a: &[f64; MAX_DOF], b: &[f64; MAX_DOF]) -> SegmentKey {
+    let bits = |q: &[f64; MAX_DOF]| q.map(f64::to_bits);
+    let (a, b) = (bits(a), bits(b));
+    let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+    let mut key = [0; 2 * MAX_DOF];
+    key[..MAX_DOF].copy_from_slice(&lo);
+    key[MAX_DOF..].copy_from_slice(&hi);
+    key
 }
 
 /// max_j |a_j − b_j|
@@ -105,6 +125,7 @@ impl<'a> Motion<'a> {
             ik: IkSolutions::default(),
             waypoints: Vec::new(),
             budgets: Vec::new(),
+            proven: HashSet::default(),
             timed: false,
         }
     }
@@ -311,6 +332,17 @@ impl<'a> Motion<'a> {
         self.refine(from, to, mid, s1, &m, depth + 1)
     }
 
+    /// [`Self::advance_along_polyline`], remembering the segments it proves free.
+    fn polyline_free(&mut self) -> bool {
+        if !self.advance_along_polyline() {
+            return false;
+        }
+        for w in self.waypoints.windows(2) {
+            self.proven.insert(segment_key(&w[0], &w[1]));
+        }
+        true
+    }
+
     /// Checks the joint polyline in `self.waypoints` (its first point is known valid):
     /// the end and the middle first (where collisions are likely), then conservative
     /// advancement from the start. For every link (against the poles) and every self pair,
@@ -318,7 +350,7 @@ impl<'a> Motion<'a> {
     /// moved c + m, bounded by its own joints' radii (`Checker::rates`): if the next check is
     /// free too (clearance ≥ m), every point between has clearance ≥ (c + m − (c + m))/2 = 0.
     /// In open space steps are long; near obstacles they shrink to 2m of motion.
-    fn polyline_free(&mut self) -> bool {
+    fn advance_along_polyline(&mut self) -> bool {
         let n = self.waypoints.len();
         if n < 2 {
             return true;
@@ -431,6 +463,23 @@ impl<'a> Motion<'a> {
         self.waypoints[self.waypoints.len() - 1]
     }
 
+    /// The safety net on an assembled path: every segment must be one that an edge or
+    /// polyline check of this step proved free (same endpoints); any other segment — a defect
+    /// upstream, such as a splice nobody checked — is validated now. Cheap where the stages
+    /// before are right, and as sound as a full re-validation where they are not.
+    pub fn proven_path_free(&mut self, path: &[[f64; MAX_DOF]]) -> bool {
+        for w in path.windows(2) {
+            if w[0] == w[1] || self.proven.contains(&segment_key(&w[0], &w[1])) {
+                continue;
+            }
+            self.stats.unproven_segments += 1;
+            if !self.joint_path_free(w) {
+                return false;
+            }
+        }
+        path.len() != 1 || self.collision_free(&path[0][..self.space.dof])
+    }
+
     /// Validates an arbitrary joint polyline (its first point included).
     pub fn joint_path_free(&mut self, path: &[[f64; MAX_DOF]]) -> bool {
         let Some(first) = path.first() else {
@@ -442,5 +491,55 @@ impl<'a> Motion<'a> {
         self.waypoints.clear();
         self.waypoints.extend_from_slice(path);
         path.len() < 2 || self.polyline_free()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{SpaceKind, StepRequest};
+    use crate::world::World;
+
+    /// The final safety net passes segments that a polyline check proved free without new
+    /// checks, and checks (and rejects) a segment nobody proved: here the straight joint
+    /// segment between free foothold configurations of S1, which runs through a pole.
+    #[test]
+    fn proven_path_check_skips_proven_segments_and_rejects_an_unchecked_colliding_one() {
+        let world = World::load("paper-5d").unwrap();
+        let robot = Robot::builtin("climbot5d").unwrap();
+        let req = StepRequest::from_step(world.step("S1").unwrap());
+        let checker = Checker::new(&robot, &world, req.base, req.base_foothold, 0.005);
+        let mut motion = Motion::new(
+            &robot,
+            checker,
+            Space::new(&robot, SpaceKind::Joint),
+            MotionConfig::default(),
+        );
+        let inv = world.footholds[req.base_foothold].frame.inverse();
+        let free_ik = |motion: &mut Motion, fh: usize| -> Vec<[f64; MAX_DOF]> {
+            robot
+                .ik_all(req.base, &(inv * world.footholds[fh].frame))
+                .into_iter()
+                .filter(|q| motion.collision_free(q))
+                .map(|q| {
+                    let mut a = [0.0; MAX_DOF];
+                    a[..q.len()].copy_from_slice(&q);
+                    a
+                })
+                .collect()
+        };
+        let (starts, goals) = (free_ik(&mut motion, req.from), free_ik(&mut motion, req.to));
+        let (s, g) = (starts[0], goals[0]);
+        assert!(!motion.proven_path_free(&[s, g]));
+        assert_eq!(motion.stats.unproven_segments, 1);
+
+        // A short free segment, proven once, passes again without a single new check.
+        let mut near = s;
+        near[0] += 0.01;
+        assert!(motion.joint_path_free(&[s, near]));
+        let checks = motion.stats.state_checks;
+        assert!(motion.proven_path_free(&[near, s]));
+        assert_eq!(motion.stats.state_checks, checks);
+        assert_eq!(motion.stats.unproven_segments, 1);
     }
 }

@@ -395,17 +395,11 @@ pub fn plan_step<R: Rng>(
         &tip,
     )
     .map_err(internal)?;
-    // Safety net: the executed sample polyline is re-validated as a whole, so a defect
-    // upstream yields a failed plan, never an unsafe one.
-    let executed: Vec<[f64; MAX_DOF]> = samples
-        .iter()
-        .map(|(_, q)| {
-            let mut a = [0.0; MAX_DOF];
-            a[..dof].copy_from_slice(q);
-            a
-        })
-        .collect();
-    if !motion.joint_path_free(&executed) {
+    // Safety net: every segment of the assembled path must have been proven free by an edge
+    // or polyline check (a segment that was not is checked now), so a defect upstream yields
+    // a failed plan, never an unsafe one. The executed samples are linear subdivisions of
+    // these segments (densify and resample keep every waypoint), so they are covered too.
+    if !motion.proven_path_free(&path) {
         return Err(PlanError::Internal {
             step: req.id.clone(),
             message: "the final trajectory failed re-validation".into(),
