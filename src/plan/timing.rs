@@ -195,17 +195,51 @@ impl Pair<'_> {
         roots.iter().copied().find(|&x| self.admissible(y, x))
     }
 
+    /// The largest `y ≤ y_cap` admissible with `x` itself: an end of the speed-ratio interval,
+    /// `y_cap`, or a root of one joint's `−2xe y² + (2x²d ∓ a) y ∓ a x = 0` (the boundaries).
+    fn largest_prev_rate(&self, x: f64, y_cap: f64, roots: &mut Vec<f64>) -> Option<f64> {
+        let y_lo = x / (self.length_ratio * MAX_SPEED_RATIO);
+        let y_hi = y_cap.min(x * MAX_SPEED_RATIO / self.length_ratio);
+        if y_lo > y_hi {
+            return None;
+        }
+        roots.clear();
+        roots.extend([y_lo, y_hi]);
+        for ((e, d), a) in self.e.iter().zip(self.d).zip(self.amax) {
+            for sign in [1.0, -1.0] {
+                let (qa, qb, qc) = (-2.0 * x * e, 2.0 * x * x * d - sign * a, -sign * a * x);
+                push_roots(qa, qb, qc, roots);
+            }
+        }
+        roots.retain(|r| *r > 0.0 && (y_lo..=y_hi).contains(r));
+        roots.sort_by(|a, b| b.total_cmp(a));
+        roots.iter().copied().find(|&y| self.admissible(y, x))
+    }
+
     /// The largest `y ≤ y_cap` from which some `x ≤ x_cap` is admissible, to a relative
     /// 1e-7 (from below, so always admissible; far finer than the 1e-4 at which the rates are
     /// tested locally maximal). The admissible `y` form an interval `[0, ·]` (if `(y, x)` is
-    /// admissible so is `(λy, λx)`, λ < 1), found by bisection.
+    /// admissible so is `(λy, λx)`, λ < 1). Usually its end is reached with `x = x_cap`, which
+    /// [`Self::largest_prev_rate`] solves in closed form; a test just above it confirms that,
+    /// and bisection finds the end otherwise.
     fn largest_controllable(&self, x_cap: f64, y_cap: f64, roots: &mut Vec<f64>) -> f64 {
-        let mut ok = |y: f64| self.largest_rate(y, x_cap, roots).is_some();
-        if ok(y_cap) {
+        const REL: f64 = 1e-7;
+        if self.largest_rate(y_cap, x_cap, roots).is_some() {
             return y_cap;
         }
-        let (mut lo, mut hi) = (0.0, y_cap);
-        while hi - lo > 1e-7 * hi {
+        let guess = self.largest_prev_rate(x_cap, y_cap, roots);
+        let mut ok = |y: f64| self.largest_rate(y, x_cap, roots).is_some();
+        let mut lo = 0.0;
+        if let Some(y) = guess
+            && ok(y)
+        {
+            if !ok(y * (1.0 + REL)) {
+                return y;
+            }
+            lo = y * (1.0 + REL);
+        }
+        let mut hi = y_cap;
+        while hi - lo > REL * hi {
             let mid = 0.5 * (lo + hi);
             if ok(mid) { lo = mid } else { hi = mid }
         }
