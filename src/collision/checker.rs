@@ -7,7 +7,7 @@
 //! every filtered pole segment, and for every pair of rigid groups not joined by a joint.
 //! The only excluded pair is the base gripper with the pole it holds.
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::segment::segment_distance_squared;
 use super::sphere_clip::clip_segment_to_sphere;
@@ -15,17 +15,49 @@ use crate::robot::capsule::Capsule;
 use crate::robot::{MAX_DOF, Robot};
 use crate::world::{Gripper, World};
 
-/// Squared distance from `p` to the segment [a, b].
+/// Slack (m) added to every bound before it culls a pair: rounding in a bound or in an exact
+/// distance is ~1e-15 m at metre scale, so a culled pair is never one whose exact clearance
+/// would have lowered the result, and the culls change no result bit.
+const CULL_SLACK: f64 = 1e-9;
+
+/// Whether a pair whose centres are `dist2` apart (squared) and whose bounding radii sum to
+/// `radii` is certainly no closer than `best`: |c₁ − c₂| − radii ≥ best, compared squared.
 #[inline]
-fn point_segment_distance_squared(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 {
-        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + ab * t)).norm_squared()
+fn culled(dist2: f64, radii: f64, best: f64) -> bool {
+    let r = radii + best + CULL_SLACK;
+    r <= 0.0 || dist2 >= r * r
+}
+
+/// A pole segment prepared for the hot loop (origin, direction, 1/|b − a|², radius).
+#[derive(Clone, Copy, Debug)]
+struct PoleData {
+    a: Point3<f64>,
+    b: Point3<f64>,
+    d: Vector3<f64>,
+    inv_len2: f64,
+    radius: f64,
+}
+
+impl PoleData {
+    fn new(p: &PoleSegment) -> PoleData {
+        let d = p.b - p.a;
+        let len2 = d.norm_squared();
+        PoleData {
+            a: p.a,
+            b: p.b,
+            d,
+            inv_len2: if len2 > 0.0 { 1.0 / len2 } else { 0.0 },
+            radius: p.radius,
+        }
+    }
+
+    /// Squared distance from `p` to the segment (a bound only: see `CULL_SLACK`).
+    #[inline]
+    fn distance_squared(&self, p: &Point3<f64>) -> f64 {
+        let ap = p - self.a;
+        let t = (ap.dot(&self.d) * self.inv_len2).clamp(0.0, 1.0);
+        (ap - self.d * t).norm_squared()
+    }
 }
 
 /// Default safety margin added to the sum of radii (m).
@@ -48,6 +80,32 @@ struct LinkCapsule {
     link: usize,
     group: usize,
     local: Capsule,
+    /// Radius of its bounding sphere about the segment's midpoint: |b − a|/2 + radius.
+    bound: f64,
+}
+
+/// A capsule placed in the base frame with its bounding sphere's centre.
+#[derive(Clone, Copy, Debug)]
+struct PlacedCapsule {
+    a: Point3<f64>,
+    b: Point3<f64>,
+    mid: Point3<f64>,
+    radius: f64,
+    bound: f64,
+}
+
+/// Per link with capsules: a sphere containing them (a cheap bound tested before exact
+/// distances), the range of its capsules in `capsules`, and the pole it may not be tested
+/// against (the held one, for the base gripper's links).
+#[derive(Clone, Copy, Debug)]
+struct LinkSphere {
+    centre: Point3<f64>,
+    radius: f64,
+    start: usize,
+    end: usize,
+    link: usize,
+    /// Index into `poles` of the held pole for the base gripper's links, else `usize::MAX`.
+    skip_pole: usize,
 }
 
 /// What a check found first (for reports).
@@ -74,9 +132,9 @@ pub struct Checker {
     pub base_frame: Isometry3<f64>,
     pub poles: Vec<PoleSegment>,
     capsules: Vec<LinkCapsule>,
-    /// Per link: a sphere (centre in the link frame, radius) containing its capsules, and the
-    /// range of its capsules in `capsules` — a cheap bound tested before exact distances.
-    link_spheres: Vec<(Point3<f64>, f64, usize, usize)>,
+    /// `poles` prepared for the hot loop, same order.
+    pole_data: Vec<PoleData>,
+    link_spheres: Vec<LinkSphere>,
     /// Capsule index pairs to check for self-collision (the exhaustive reference).
     self_pairs: Vec<(u16, u16)>,
     /// Pairs of `link_spheres` indices whose links are checked for self-collision.
@@ -93,7 +151,34 @@ pub struct Checker {
     held_pole: usize,
     n_links: usize,
     poses: Vec<Isometry3<f64>>,
-    world_caps: Vec<Capsule>,
+    /// `capsules` in the base frame; a link's are placed only when a bound needs them.
+    world_caps: Vec<PlacedCapsule>,
+    /// Per link sphere: whether its `world_caps` are placed for the current configuration.
+    placed: Vec<bool>,
+}
+
+/// Places one link's capsules in the base frame at its pose.
+#[inline]
+fn place_link(
+    s: &LinkSphere,
+    poses: &[Isometry3<f64>],
+    capsules: &[LinkCapsule],
+    world_caps: &mut [PlacedCapsule],
+) {
+    let pose = &poses[s.link];
+    for (w, c) in world_caps[s.start..s.end]
+        .iter_mut()
+        .zip(&capsules[s.start..s.end])
+    {
+        let (a, b) = (pose * c.local.a, pose * c.local.b);
+        *w = PlacedCapsule {
+            a,
+            b,
+            mid: nalgebra::center(&a, &b),
+            radius: c.local.radius,
+            bound: c.bound,
+        };
+    }
 }
 
 impl Checker {
@@ -117,6 +202,7 @@ impl Checker {
                     link: i,
                     group: l.group,
                     local: *c,
+                    bound: (c.b - c.a).norm() / 2.0 + c.radius,
                 });
             }
         }
@@ -139,7 +225,14 @@ impl Checker {
                     (c.local.a - centre).norm().max((c.local.b - centre).norm()) + c.local.radius
                 })
                 .fold(0.0, f64::max);
-            link_spheres.push((centre, radius, k, end));
+            link_spheres.push(LinkSphere {
+                centre,
+                radius,
+                start: k,
+                end,
+                link,
+                skip_pole: usize::MAX,
+            });
             k = end;
         }
         let mut self_pairs = Vec::new();
@@ -154,8 +247,8 @@ impl Checker {
         for a in 0..link_spheres.len() {
             for b in a + 1..link_spheres.len() {
                 let (ga, gb) = (
-                    capsules[link_spheres[a].2].group,
-                    capsules[link_spheres[b].2].group,
+                    capsules[link_spheres[a].start].group,
+                    capsules[link_spheres[b].start].group,
                 );
                 if !robot.groups_adjacent(ga, gb) {
                     self_link_pairs.push((a as u16, b as u16));
@@ -165,10 +258,8 @@ impl Checker {
         // Motion bounds: a link moves through the joints between the base and it; two links
         // move relative to each other through the joints between them (the far one's radii).
         let per_link = robot.link_joint_radii(base);
-        let mut rates: Vec<[f64; MAX_DOF]> = link_spheres
-            .iter()
-            .map(|s| per_link[capsules[s.2].link])
-            .collect();
+        let mut rates: Vec<[f64; MAX_DOF]> =
+            link_spheres.iter().map(|s| per_link[s.link]).collect();
         for &(a, b) in &self_link_pairs {
             let (ra, rb) = (rates[a as usize], rates[b as usize]);
             // On a chain the far link's joint path contains the near one's.
@@ -219,14 +310,22 @@ impl Checker {
             }
         }
         let base_group = robot.links[robot.grasp_link(base)].group;
+        let held = poles.iter().position(|p| p.pole == foothold.pole);
+        for s in &mut link_spheres {
+            if capsules[s.start].group == base_group {
+                s.skip_pole = held.unwrap_or(usize::MAX);
+            }
+        }
         let n = capsules.len();
         Checker {
             base,
             margin,
             base_frame,
+            pole_data: poles.iter().map(PoleData::new).collect(),
             poles,
             capsules,
             centres: vec![Point3::origin(); link_spheres.len()],
+            placed: vec![false; link_spheres.len()],
             clear: vec![0.0; rates.len()],
             rates,
             link_spheres,
@@ -237,24 +336,31 @@ impl Checker {
             n_links: robot.links.len(),
             poses: vec![Isometry3::identity(); robot.links.len()],
             world_caps: vec![
-                Capsule {
+                PlacedCapsule {
                     a: Point3::origin(),
                     b: Point3::origin(),
-                    radius: 0.0
+                    mid: Point3::origin(),
+                    radius: 0.0,
+                    bound: 0.0,
                 };
                 n
             ],
         }
     }
 
+    /// Link poses and link sphere centres for `q`; capsules are placed on demand
+    /// (`place_link`, flagged in `placed`).
     fn place(&mut self, robot: &Robot, q: &[f64]) {
         debug_assert_eq!(self.poses.len(), self.n_links);
         robot.link_poses_into(self.base, q, &mut self.poses);
-        for (w, c) in self.world_caps.iter_mut().zip(&self.capsules) {
-            *w = c.local.transformed(&self.poses[c.link]);
-        }
-        for (c, &(centre, _, start, _)) in self.centres.iter_mut().zip(&self.link_spheres) {
-            *c = self.poses[self.capsules[start].link] * centre;
+        for ((c, s), placed) in self
+            .centres
+            .iter_mut()
+            .zip(&self.link_spheres)
+            .zip(&mut self.placed)
+        {
+            *c = self.poses[s.link] * s.centre;
+            *placed = false;
         }
     }
 
@@ -280,19 +386,28 @@ impl Checker {
         self.place(robot, q);
         let margin = self.margin;
         let n = self.link_spheres.len();
-        for (k, &(_, radius, start, end)) in self.link_spheres.iter().enumerate() {
+        for k in 0..n {
+            let s = self.link_spheres[k];
             let c = self.centres[k];
-            let group = self.capsules[start].group;
+            let many = s.end - s.start > 1;
             let mut best = cap;
-            for p in &self.poles {
-                if group == self.base_group && p.pole == self.held_pole {
+            for (i, p) in self.pole_data.iter().enumerate() {
+                if i == s.skip_pole || culled(p.distance_squared(&c), s.radius + p.radius, best) {
                     continue;
                 }
-                let r = radius + p.radius + best;
-                if point_segment_distance_squared(&c, &p.a, &p.b) >= r * r {
-                    continue;
+                if !self.placed[k] {
+                    place_link(
+                        &self.link_spheres[k],
+                        &self.poses,
+                        &self.capsules,
+                        &mut self.world_caps,
+                    );
+                    self.placed[k] = true;
                 }
-                for w in &self.world_caps[start..end] {
+                for w in &self.world_caps[s.start..s.end] {
+                    if many && culled(p.distance_squared(&w.mid), w.bound + p.radius, best) {
+                        continue;
+                    }
                     let d = segment_distance_squared(&w.a, &w.b, &p.a, &p.b).sqrt()
                         - w.radius
                         - p.radius;
@@ -307,15 +422,33 @@ impl Checker {
             self.clear[k] = best;
         }
         for (i, &(a, b)) in self.self_link_pairs.iter().enumerate() {
-            let (sa, sb) = (
-                &self.link_spheres[a as usize],
-                &self.link_spheres[b as usize],
-            );
-            let lb = (self.centres[a as usize] - self.centres[b as usize]).norm() - sa.1 - sb.1;
+            let (a, b) = (a as usize, b as usize);
+            let (sa, sb) = (self.link_spheres[a], self.link_spheres[b]);
+            let (ca, cb) = (self.centres[a], self.centres[b]);
+            let lb = (ca - cb).norm() - sa.radius - sb.radius;
             let mut best = cap;
             if lb < cap {
-                for x in &self.world_caps[sa.2..sa.3] {
-                    for y in &self.world_caps[sb.2..sb.3] {
+                for k in [a, b] {
+                    if !self.placed[k] {
+                        place_link(
+                            &self.link_spheres[k],
+                            &self.poses,
+                            &self.capsules,
+                            &mut self.world_caps,
+                        );
+                        self.placed[k] = true;
+                    }
+                }
+                let (many_a, many_b) = (sa.end - sa.start > 1, sb.end - sb.start > 1);
+                for x in &self.world_caps[sa.start..sa.end] {
+                    if many_a && culled((x.mid - cb).norm_squared(), x.bound + sb.radius, best) {
+                        continue;
+                    }
+                    for y in &self.world_caps[sb.start..sb.end] {
+                        if many_b && culled((x.mid - y.mid).norm_squared(), x.bound + y.bound, best)
+                        {
+                            continue;
+                        }
                         let d = segment_distance_squared(&x.a, &x.b, &y.a, &y.b).sqrt()
                             - x.radius
                             - y.radius;
@@ -337,6 +470,10 @@ impl Checker {
     /// pair, and the pair that has it.
     pub fn clearance(&mut self, robot: &Robot, q: &[f64]) -> (f64, Option<Hit>) {
         self.place(robot, q);
+        for s in &self.link_spheres {
+            place_link(s, &self.poses, &self.capsules, &mut self.world_caps);
+        }
+        self.placed.fill(true);
         let mut best = (f64::INFINITY, None);
         for (c, lc) in self.world_caps.iter().zip(&self.capsules) {
             for p in &self.poles {
@@ -383,6 +520,67 @@ impl Checker {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    /// Every entry of the culled `clearances` is bit for bit the capped minimum of the exact
+    /// clearances of that row's capsule pairs, computed exhaustively, for several caps.
+    #[test]
+    fn culled_clearances_equal_exhaustive_row_minima_bit_for_bit() {
+        for (world, robot) in [("paper-5d", "climbot5d"), ("paper-6d", "climbot6d")] {
+            let w = World::load(world).unwrap();
+            let r = Robot::builtin(robot).unwrap();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+            for s in &w.steps {
+                let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
+                let mut free = 0;
+                for _ in 0..1000 {
+                    let q: Vec<f64> = r
+                        .joints
+                        .iter()
+                        .map(|j| rng.gen_range(j.lower..j.upper))
+                        .collect();
+                    c.clearance(&r, &q); // places every capsule
+                    let pair = |x: &PlacedCapsule, y: &Point3<f64>, z: &Point3<f64>, ry: f64| {
+                        segment_distance_squared(&x.a, &x.b, y, z).sqrt() - x.radius - ry
+                    };
+                    let mut rows = Vec::new();
+                    for ls in &c.link_spheres {
+                        let caps = &c.world_caps[ls.start..ls.end];
+                        let skip = ls.skip_pole;
+                        let row = (c.poles.iter().enumerate())
+                            .filter(|(i, _)| *i != skip)
+                            .flat_map(|(_, p)| caps.iter().map(|x| pair(x, &p.a, &p.b, p.radius)))
+                            .fold(f64::INFINITY, f64::min);
+                        rows.push(row);
+                    }
+                    for &(a, b) in &c.self_link_pairs {
+                        let (sa, sb) = (c.link_spheres[a as usize], c.link_spheres[b as usize]);
+                        let row = c.world_caps[sa.start..sa.end]
+                            .iter()
+                            .flat_map(|x| {
+                                c.world_caps[sb.start..sb.end]
+                                    .iter()
+                                    .map(|y| pair(x, &y.a, &y.b, y.radius))
+                            })
+                            .fold(f64::INFINITY, f64::min);
+                        rows.push(row);
+                    }
+                    let colliding = rows.iter().any(|v| *v < DEFAULT_MARGIN);
+                    free += usize::from(!colliding);
+                    for cap in [DEFAULT_MARGIN, 0.02, 0.05, 0.25, f64::INFINITY] {
+                        let expected: Vec<f64> = rows.iter().map(|v| v.min(cap)).collect();
+                        match c.clearances(&r, &q, cap) {
+                            None => assert!(colliding, "{world} {}: q = {q:?}", s.id),
+                            Some(got) => {
+                                assert!(!colliding, "{world} {}: q = {q:?}", s.id);
+                                assert_eq!(got, &expected[..], "{world} {} cap {cap}", s.id);
+                            }
+                        }
+                    }
+                }
+                assert!(free > 0, "{world} {}: no free configuration", s.id);
+            }
+        }
+    }
 
     /// The early-exit, sphere-culled check agrees with the exhaustive clearance over all pairs.
     #[test]
