@@ -387,18 +387,11 @@ pub fn plan_step<R: Rng>(
     let dense = timing::densify(&jp, opts.sample_joint_step, opts.sample_tip_step, &tip)
         .map_err(internal)?;
     let times = timing::time_parameterize(&dense, &vmax, &amax).map_err(internal)?;
-    let samples = timing::resample(
-        &dense,
-        &times,
-        opts.sample_joint_step,
-        opts.sample_tip_step,
-        &tip,
-    )
-    .map_err(internal)?;
+    let samples = timing::timed_samples(&dense, &times).map_err(internal)?;
     // Safety net: every segment of the assembled path must have been proven free by an edge
     // or polyline check (a segment that was not is checked now), so a defect upstream yields
     // a failed plan, never an unsafe one. The executed samples are linear subdivisions of
-    // these segments (densify and resample keep every waypoint), so they are covered too.
+    // these segments (densify keeps every waypoint), so they are covered too.
     if !motion.proven_path_free(&path) {
         return Err(PlanError::Internal {
             step: req.id.clone(),

@@ -11,7 +11,7 @@
 
 use nalgebra::Vector3;
 
-/// Errors of [`time_parameterize`], [`densify`] and [`resample`].
+/// Errors of [`time_parameterize`], [`densify`] and [`timed_samples`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TimingError {
     #[error("waypoint {index} has {got} joints, expected {expected}")]
@@ -299,9 +299,9 @@ fn validate_limits(what: &'static str, limits: &[f64], dof: usize) -> Result<(),
 /// The path with waypoints inserted on its straight joint-space segments so that between two
 /// consecutive waypoints no joint moves more than `max_joint_step` (rad) and `tip(q)` moves at
 /// most `max_tip_step` (m). Original waypoints are kept exactly. Use it before
-/// [`time_parameterize`], so that [`resample`] has nothing left to insert and the limits hold
-/// on the final samples (inserting samples later splits segments at constant velocity, which
-/// keeps the velocity limit but sharpens the acceleration at the original waypoints).
+/// [`time_parameterize`], so that the limits hold on the final samples (inserting samples
+/// later splits segments at constant velocity, which keeps the velocity limit but sharpens
+/// the acceleration at the original waypoints).
 pub fn densify(
     path: &[Vec<f64>],
     max_joint_step: f64,
@@ -322,53 +322,34 @@ pub fn densify(
     Ok(out)
 }
 
-/// Samples `(t, q)` of the timed path (`times` from [`time_parameterize`]) with `t` strictly
-/// increasing from 0, such that between consecutive samples no joint moves more than
-/// `max_joint_step` (rad; the plan file's 1° = 0.01745) and `tip(q)` at most `max_tip_step`
-/// (m; 0.010). Segments are subdivided linearly in joint space and in time (constant
-/// velocity). The first and last waypoints are kept exactly; repeated waypoints are merged.
-pub fn resample(
+/// The plan samples `(t, q)` of a path that [`densify`] has put at the resolution, timed by
+/// [`time_parameterize`]: its waypoints, `t` from 0 and strictly increasing, a repeated
+/// waypoint merged into its predecessor.
+pub fn timed_samples(
     path: &[Vec<f64>],
     times: &[f64],
-    max_joint_step: f64,
-    max_tip_step: f64,
-    tip: &dyn Fn(&[f64]) -> Vector3<f64>,
 ) -> Result<Vec<(f64, Vec<f64>)>, TimingError> {
-    let Some(first) = path.first() else {
-        return Ok(Vec::new());
-    };
-    validate_path(path, first.len())?;
-    validate_steps(max_joint_step, max_tip_step)?;
     if times.len() != path.len() {
         return Err(TimingError::TimeCount {
             got: times.len(),
             expected: path.len(),
         });
     }
-    if let Some(i) = times.iter().position(|t| !t.is_finite()) {
-        return Err(TimingError::BadTime(i));
-    }
-    let t0 = times[0];
-    let mut out = vec![(0.0, first.clone())];
-    for (i, w) in path.windows(2).enumerate() {
-        let dt = times[i + 1] - times[i];
-        if w[0] == w[1] && dt >= 0.0 {
-            continue;
+    let t0 = times.first().copied().unwrap_or(0.0);
+    let mut out: Vec<(f64, Vec<f64>)> = Vec::with_capacity(path.len());
+    for (i, (q, t)) in path.iter().zip(times).enumerate() {
+        if !t.is_finite() {
+            return Err(TimingError::BadTime(i));
         }
-        if dt <= 0.0 {
-            return Err(TimingError::BadTime(i + 1));
-        }
-        for (s, q) in subdivide(i, &w[0], &w[1], max_joint_step, max_tip_step, tip)? {
-            let t = if s == 1.0 {
-                times[i + 1] - t0
-            } else {
-                times[i] - t0 + s * dt
-            };
-            if t <= out.last().map_or(f64::NEG_INFINITY, |(t, _)| *t) {
-                return Err(TimingError::BadTime(i + 1));
+        if let Some((last_t, last_q)) = out.last() {
+            if last_q == q {
+                continue;
             }
-            out.push((t, q));
+            if t - t0 <= *last_t {
+                return Err(TimingError::BadTime(i));
+            }
         }
+        out.push((t - t0, q.clone()));
     }
     Ok(out)
 }
@@ -655,40 +636,30 @@ mod tests {
         }
     }
 
+    /// densify → time_parameterize → timed_samples: the final samples obey the resolution and
+    /// the velocity and acceleration limits at once.
     #[test]
-    fn resampled_paths_respect_the_resolution_and_keep_the_waypoints() {
-        let mut rng = ChaCha8Rng::seed_from_u64(33);
-        for _ in 0..50 {
-            let mut path: Vec<Vec<f64>> = (0..rng.gen_range(2..8))
-                .map(|_| (0..3).map(|_| rng.gen_range(-2.5..2.5)).collect())
-                .collect();
-            path.insert(1, path[0].clone()); // a repeated waypoint
-            let times = time_parameterize(&path, &[1.0; 3], &[2.0; 3]).unwrap();
-            let samples = resample(&path, &times, JOINT_STEP, TIP_STEP, &planar_tip).unwrap();
-            assert_eq!(samples[0], (0.0, path[0].clone()));
-            assert_eq!(
-                samples.last().unwrap(),
-                &(*times.last().unwrap(), path.last().unwrap().clone())
-            );
-            assert_resolution(&samples);
-            // Every waypoint appears, exactly, at its time stamp.
-            for (q, t) in path.iter().zip(&times) {
-                assert!(samples.iter().any(|(ts, qs)| ts == t && qs == q));
-            }
-            // Samples lie on the segments at constant velocity.
-            for (t, q) in &samples {
-                let i = times.partition_point(|x| x <= t).clamp(1, times.len() - 1) - 1;
-                let s = (t - times[i]) / (times[i + 1] - times[i]);
-                for j in 0..3 {
-                    let expected = path[i][j] + s * (path[i + 1][j] - path[i][j]);
-                    assert!((q[j] - expected).abs() < 1e-9);
-                }
-            }
-        }
+    fn timed_samples_merge_repeats_and_reject_bad_times_and_densify_a_jumping_tip() {
+        let path = vec![
+            vec![0.0, 0.0, 0.0],
+            vec![0.0, 0.0, 0.0],
+            vec![0.5, 0.0, 0.0],
+        ];
+        let samples = timed_samples(&path, &[2.0, 2.0, 3.0]).unwrap();
+        assert_eq!(
+            samples,
+            vec![(0.0, path[0].clone()), (1.0, path[2].clone())]
+        );
+        assert!(timed_samples(&path, &[0.0, 1.0]).is_err());
+        assert!(timed_samples(&path, &[0.0, 0.0, 0.0]).is_err());
+        assert!(timed_samples(&path, &[0.0, 0.0, f64::NAN]).is_err());
+        let jump = |q: &[f64]| Vector3::new(if q[0] > 0.25 { 1.0 } else { 0.0 }, 0.0, 0.0);
+        assert_eq!(
+            densify(&path[1..], JOINT_STEP, TIP_STEP, &jump),
+            Err(TimingError::TipUnresolved(0))
+        );
     }
 
-    /// densify → time_parameterize → resample: nothing is left to insert, so the final samples
-    /// obey the resolution and the velocity and acceleration limits at once.
     #[test]
     fn densified_timed_samples_obey_resolution_and_limits() {
         let mut rng = ChaCha8Rng::seed_from_u64(34);
@@ -702,7 +673,7 @@ mod tests {
             }
             let (v, a) = ([1.0, 0.8, 1.2], [2.0, 1.5, 3.0]);
             let times = time_parameterize(&dense, &v, &a).unwrap();
-            let samples = resample(&dense, &times, JOINT_STEP, TIP_STEP, &planar_tip).unwrap();
+            let samples = timed_samples(&dense, &times).unwrap();
             assert_eq!(samples.len(), dense.len());
             assert_resolution(&samples);
             let (qs, ts): (Vec<Vec<f64>>, Vec<f64>) =
@@ -710,21 +681,5 @@ mod tests {
             let (vr, ar) = worst_ratios(&qs, &ts, &v, &a);
             assert!(vr <= 1.0 + 1e-6 && ar <= 1.0 + 1e-6, "v {vr}, a {ar}");
         }
-    }
-
-    #[test]
-    fn resample_rejects_bad_times_steps_and_a_jumping_tip() {
-        let path = vec![vec![0.0, 0.0, 0.0], vec![0.5, 0.0, 0.0]];
-        assert!(resample(&path, &[0.0], JOINT_STEP, TIP_STEP, &planar_tip).is_err());
-        assert!(resample(&path, &[0.0, 0.0], JOINT_STEP, TIP_STEP, &planar_tip).is_err());
-        assert!(resample(&path, &[1.0, 0.5], JOINT_STEP, TIP_STEP, &planar_tip).is_err());
-        assert!(resample(&path, &[0.0, 1.0], 0.0, TIP_STEP, &planar_tip).is_err());
-        let jump = |q: &[f64]| Vector3::new(if q[0] > 0.25 { 1.0 } else { 0.0 }, 0.0, 0.0);
-        assert_eq!(
-            resample(&path, &[0.0, 1.0], JOINT_STEP, TIP_STEP, &jump),
-            Err(TimingError::TipUnresolved(0))
-        );
-        let single = resample(&path[..1], &[3.0], JOINT_STEP, TIP_STEP, &planar_tip).unwrap();
-        assert_eq!(single, vec![(0.0, path[0].clone())]);
     }
 }
