@@ -96,6 +96,7 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
     let goal = *sc.vertices.last()?;
     let mut targets = Vec::with_capacity(n);
     let mut buf = Vec::new();
+    let mut last_failure = None;
     for _round in 0..MAX_WEIGHT_ROUNDS {
         targets.clear();
         for k in 1..=n {
@@ -141,7 +142,13 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
                 return Some(buf);
             }
             None => return None,
+            // The raised weights did not move the failure: it is not the curve's distance
+            // from the polyline (typically the IK branch, where the polyline's edge was a
+            // joint-space fallback). Over 20 seeds of every paper step, 2 of 160 splines
+            // succeeded after such a round and 72 failed all rounds.
+            Some(k) if last_failure == Some(k) => return None,
             Some(k) => {
+                last_failure = Some(k);
                 let u = (k + 1) as f64 / n as f64;
                 let (seg, _) = spline.segment_at(u);
                 for v in seg.saturating_sub(1)..=(seg + 2).min(sc.vertices.len() - 1) {
