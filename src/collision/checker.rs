@@ -20,6 +20,10 @@ use crate::world::{Gripper, World};
 /// would have lowered the result, and the culls change no result bit.
 const CULL_SLACK: f64 = 1e-9;
 
+/// How far (m) a link sphere's centre may move from where its pole distances were last
+/// measured before they are measured again (`Checker::ref_clear`).
+const REF_MOVE: f64 = 0.1;
+
 /// Whether a pair whose centres are `dist2` apart (squared) and whose bounding radii sum to
 /// `radii` is certainly no closer than `best`: |c₁ − c₂| − radii ≥ best, compared squared.
 #[inline]
@@ -141,6 +145,12 @@ pub struct Checker {
     self_link_pairs: Vec<(u16, u16)>,
     /// World centres of `link_spheres` at the last placed configuration.
     centres: Vec<Point3<f64>>,
+    /// Per link sphere: the centre at which `ref_clear` was measured.
+    ref_centres: Vec<Point3<f64>>,
+    /// Per link sphere and pole (row-major): the sphere's clearance to the pole with its centre
+    /// at `ref_centres`. By the triangle inequality it bounds the clearance at a centre δ away
+    /// from below by `ref_clear − δ`, which skips most sphere–pole distances of a check.
+    ref_clear: Vec<f64>,
     /// Motion bounds, one row per link sphere (vs the poles) then per self link pair: row·|Δq|
     /// bounds how far that link moves (or the pair's links move relative to each other).
     rates: Vec<[f64; MAX_DOF]>,
@@ -155,30 +165,6 @@ pub struct Checker {
     world_caps: Vec<PlacedCapsule>,
     /// Per link sphere: whether its `world_caps` are placed for the current configuration.
     placed: Vec<bool>,
-}
-
-/// Places one link's capsules in the base frame at its pose.
-#[inline]
-fn place_link(
-    s: &LinkSphere,
-    poses: &[Isometry3<f64>],
-    capsules: &[LinkCapsule],
-    world_caps: &mut [PlacedCapsule],
-) {
-    let pose = &poses[s.link];
-    for (w, c) in world_caps[s.start..s.end]
-        .iter_mut()
-        .zip(&capsules[s.start..s.end])
-    {
-        let (a, b) = (pose * c.local.a, pose * c.local.b);
-        *w = PlacedCapsule {
-            a,
-            b,
-            mid: nalgebra::center(&a, &b),
-            radius: c.local.radius,
-            bound: c.bound,
-        };
-    }
 }
 
 impl Checker {
@@ -316,7 +302,7 @@ impl Checker {
                 s.skip_pole = held.unwrap_or(usize::MAX);
             }
         }
-        let n = capsules.len();
+        let (n, n_poles) = (capsules.len(), poles.len());
         Checker {
             base,
             margin,
@@ -325,6 +311,8 @@ impl Checker {
             poles,
             capsules,
             centres: vec![Point3::origin(); link_spheres.len()],
+            ref_centres: vec![Point3::new(f64::NAN, f64::NAN, f64::NAN); link_spheres.len()],
+            ref_clear: vec![0.0; link_spheres.len() * n_poles],
             placed: vec![false; link_spheres.len()],
             clear: vec![0.0; rates.len()],
             rates,
@@ -364,6 +352,30 @@ impl Checker {
         }
     }
 
+    /// Places link sphere `k`'s capsules in the base frame, once per configuration.
+    #[inline]
+    fn place_link(&mut self, k: usize) {
+        if self.placed[k] {
+            return;
+        }
+        self.placed[k] = true;
+        let s = &self.link_spheres[k];
+        let pose = &self.poses[s.link];
+        for (w, c) in self.world_caps[s.start..s.end]
+            .iter_mut()
+            .zip(&self.capsules[s.start..s.end])
+        {
+            let (a, b) = (pose * c.local.a, pose * c.local.b);
+            *w = PlacedCapsule {
+                a,
+                b,
+                mid: nalgebra::center(&a, &b),
+                radius: c.local.radius,
+                bound: c.bound,
+            };
+        }
+    }
+
     /// Algorithm 1 (fixed): whether configuration `q` is in collision, with early exit.
     /// A link whose bounding sphere is clear of a pole segment skips its capsules' exact
     /// segment–segment distances for that pole.
@@ -386,24 +398,31 @@ impl Checker {
         self.place(robot, q);
         let margin = self.margin;
         let n = self.link_spheres.len();
+        let n_poles = self.pole_data.len();
         for k in 0..n {
             let s = self.link_spheres[k];
             let c = self.centres[k];
             let many = s.end - s.start > 1;
+            let row = &mut self.ref_clear[k * n_poles..(k + 1) * n_poles];
+            let mut moved = (c - self.ref_centres[k]).norm();
+            if !(moved <= REF_MOVE) {
+                for (g, p) in row.iter_mut().zip(&self.pole_data) {
+                    *g = p.distance_squared(&c).sqrt() - s.radius - p.radius;
+                }
+                self.ref_centres[k] = c;
+                moved = 0.0;
+            }
             let mut best = cap;
-            for (i, p) in self.pole_data.iter().enumerate() {
-                if i == s.skip_pole || culled(p.distance_squared(&c), s.radius + p.radius, best) {
+            for i in 0..n_poles {
+                let p = &self.pole_data[i];
+                if i == s.skip_pole
+                    || self.ref_clear[k * n_poles + i] - moved >= best + CULL_SLACK
+                    || (moved > 0.0 && culled(p.distance_squared(&c), s.radius + p.radius, best))
+                {
                     continue;
                 }
-                if !self.placed[k] {
-                    place_link(
-                        &self.link_spheres[k],
-                        &self.poses,
-                        &self.capsules,
-                        &mut self.world_caps,
-                    );
-                    self.placed[k] = true;
-                }
+                self.place_link(k);
+                let p = &self.pole_data[i];
                 for w in &self.world_caps[s.start..s.end] {
                     if many && culled(p.distance_squared(&w.mid), w.bound + p.radius, best) {
                         continue;
@@ -421,24 +440,16 @@ impl Checker {
             }
             self.clear[k] = best;
         }
-        for (i, &(a, b)) in self.self_link_pairs.iter().enumerate() {
+        for i in 0..self.self_link_pairs.len() {
+            let (a, b) = self.self_link_pairs[i];
             let (a, b) = (a as usize, b as usize);
             let (sa, sb) = (self.link_spheres[a], self.link_spheres[b]);
             let (ca, cb) = (self.centres[a], self.centres[b]);
             let lb = (ca - cb).norm() - sa.radius - sb.radius;
             let mut best = cap;
             if lb < cap {
-                for k in [a, b] {
-                    if !self.placed[k] {
-                        place_link(
-                            &self.link_spheres[k],
-                            &self.poses,
-                            &self.capsules,
-                            &mut self.world_caps,
-                        );
-                        self.placed[k] = true;
-                    }
-                }
+                self.place_link(a);
+                self.place_link(b);
                 let (many_a, many_b) = (sa.end - sa.start > 1, sb.end - sb.start > 1);
                 for x in &self.world_caps[sa.start..sa.end] {
                     if many_a && culled((x.mid - cb).norm_squared(), x.bound + sb.radius, best) {
@@ -470,10 +481,9 @@ impl Checker {
     /// pair, and the pair that has it.
     pub fn clearance(&mut self, robot: &Robot, q: &[f64]) -> (f64, Option<Hit>) {
         self.place(robot, q);
-        for s in &self.link_spheres {
-            place_link(s, &self.poses, &self.capsules, &mut self.world_caps);
+        for k in 0..self.link_spheres.len() {
+            self.place_link(k);
         }
-        self.placed.fill(true);
         let mut best = (f64::INFINITY, None);
         for (c, lc) in self.world_caps.iter().zip(&self.capsules) {
             for p in &self.poles {
@@ -522,7 +532,8 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     /// Every entry of the culled `clearances` is bit for bit the capped minimum of the exact
-    /// clearances of that row's capsule pairs, computed exhaustively, for several caps.
+    /// clearances of that row's capsule pairs, computed exhaustively, for several caps, on
+    /// random configurations and on short random walks from them.
     #[test]
     fn culled_clearances_equal_exhaustive_row_minima_bit_for_bit() {
         for (world, robot) in [("paper-5d", "climbot5d"), ("paper-6d", "climbot6d")] {
@@ -532,12 +543,18 @@ mod tests {
             for s in &w.steps {
                 let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
                 let mut free = 0;
-                for _ in 0..1000 {
-                    let q: Vec<f64> = r
-                        .joints
-                        .iter()
-                        .map(|j| rng.gen_range(j.lower..j.upper))
-                        .collect();
+                let mut q: Vec<f64> = Vec::new();
+                for k in 0..2000 {
+                    // Random configurations, each followed by a short random walk (small
+                    // moves exercise the bounds kept from earlier checks).
+                    q = if k % 4 == 0 {
+                        r.joints
+                            .iter()
+                            .map(|j| rng.gen_range(j.lower..j.upper))
+                            .collect()
+                    } else {
+                        q.iter().map(|v| v + rng.gen_range(-0.02..0.02)).collect()
+                    };
                     c.clearance(&r, &q); // places every capsule
                     let pair = |x: &PlacedCapsule, y: &Point3<f64>, z: &Point3<f64>, ry: f64| {
                         segment_distance_squared(&x.a, &x.b, y, z).sqrt() - x.radius - ry
