@@ -405,7 +405,7 @@ impl Checker {
             let many = s.end - s.start > 1;
             let row = &mut self.ref_clear[k * n_poles..(k + 1) * n_poles];
             let mut moved = (c - self.ref_centres[k]).norm();
-            if !(moved <= REF_MOVE) {
+            if moved.is_nan() || moved > REF_MOVE {
                 for (g, p) in row.iter_mut().zip(&self.pole_data) {
                     *g = p.distance_squared(&c).sqrt() - s.radius - p.radius;
                 }
