@@ -361,11 +361,14 @@ impl Checker {
         self.placed[k] = true;
         let s = &self.link_spheres[k];
         let pose = &self.poses[s.link];
+        // One quaternion-to-matrix conversion, then 9 multiply-adds a point (vs ~15 for a
+        // quaternion rotation): links with many capsules place many points.
+        let (m, t) = (pose.rotation.to_rotation_matrix(), pose.translation.vector);
         for (w, c) in self.world_caps[s.start..s.end]
             .iter_mut()
             .zip(&self.capsules[s.start..s.end])
         {
-            let (a, b) = (pose * c.local.a, pose * c.local.b);
+            let (a, b) = (m * c.local.a + t, m * c.local.b + t);
             *w = PlacedCapsule {
                 a,
                 b,
