@@ -199,11 +199,7 @@ fn tip_length(motion: &Motion<'_>, path: &[[f64; MAX_DOF]]) -> f64 {
 
 /// The straight pre/post-process segment from the foothold state to its offset pose
 /// (eq. 5–7), validated like any edge. Returns the offset state and the waypoints.
-fn offset_segment(
-    motion: &mut Motion<'_>,
-    at: &State,
-    offset: &Isometry3<f64>,
-) -> Option<(State, Vec<[f64; MAX_DOF]>)> {
+fn offset_segment(motion: &mut Motion<'_>, at: &State, offset: &Isometry3<f64>) -> Option<Offset> {
     let frame = Isometry3::from_parts(Translation3::from(at.p), at.rot) * offset;
     let t = Target::Pose {
         p: frame.translation.vector,
@@ -213,6 +209,40 @@ fn offset_segment(
     let mut w = vec![at.q];
     let end = motion.edge(at, &t, &mut w)?;
     Some((end, w))
+}
+
+/// A retreat or approach: the offset state and the waypoints from the foothold to it.
+type Offset = (State, Vec<[f64; MAX_DOF]>);
+
+/// The retreat (end 0) and approach (end 1) of every collision-free branch at the two
+/// footholds, each planned when a branch pair first needs it (`None`: not yet planned).
+struct Offsets {
+    segments: [Vec<Option<Option<Offset>>>; 2],
+    offset: Isometry3<f64>,
+}
+
+impl Offsets {
+    /// Branch `i` of end `k`: its offset state and waypoints, or `None` if blocked.
+    fn get(
+        &mut self,
+        motion: &mut Motion<'_>,
+        free: &[Vec<State>; 2],
+        k: usize,
+        i: usize,
+    ) -> Option<&Offset> {
+        let offset = &self.offset;
+        self.segments[k][i]
+            .get_or_insert_with(|| offset_segment(motion, &free[k][i], offset))
+            .as_ref()
+    }
+
+    /// The waypoints of a branch already planned free by [`Self::get`].
+    fn waypoints(&self, k: usize, i: usize) -> &[[f64; MAX_DOF]] {
+        match &self.segments[k][i] {
+            Some(Some((_, w))) => w,
+            _ => unreachable!("a branch pair is planned only after both of its offsets"),
+        }
+    }
 }
 
 /// Plans one step. Deterministic for a given `rng` state.
@@ -235,8 +265,8 @@ pub fn plan_step<R: Rng>(
     motion.timed = opts.timed;
     let offset = Isometry3::translation(opts.retreat_dx, 0.0, opts.retreat_dz);
 
-    // Initial and goal configurations (eq. 4) with their straight retreat/approach.
-    let mut ends: [Vec<(State, Vec<[f64; MAX_DOF]>)>; 2] = [Vec::new(), Vec::new()];
+    // Initial and goal configurations (eq. 4): the collision-free IK solutions at both ends.
+    let mut free: [Vec<State>; 2] = [Vec::new(), Vec::new()];
     for (k, (frame, fh)) in [(p_frame, req.from), (q_frame, req.to)]
         .into_iter()
         .enumerate()
@@ -265,23 +295,21 @@ pub fn plan_step<R: Rng>(
                 foothold,
             });
         }
-        let (mut n_free, mut last_hit) = (0, None);
+        let mut last_colliding = None;
         for q in &sols {
             if !motion.collision_free(q) {
-                last_hit = motion.checker.clearance(robot, q).1;
+                last_colliding = Some(q);
                 continue;
             }
-            n_free += 1;
-            let st = State {
+            free[k].push(State {
                 rot: frame.rotation,
                 p: frame.translation.vector,
                 ..motion.state_from_q(q)
-            };
-            if let Some(seg) = offset_segment(&mut motion, &st, &offset) {
-                ends[k].push(seg);
-            }
+            });
         }
-        if n_free == 0 {
+        if free[k].is_empty() {
+            // What it hits is measured only for the error (a full clearance costs 8 % of a plan).
+            let last_hit = last_colliding.and_then(|q| motion.checker.clearance(robot, q).1);
             let hit = hit_text(robot, world, &last_hit);
             return Err(PlanError::EndInCollision {
                 step: req.id.clone(),
@@ -290,17 +318,14 @@ pub fn plan_step<R: Rng>(
                 hit,
             });
         }
-        if ends[k].is_empty() {
-            return Err(PlanError::RetreatBlocked {
-                step: req.id.clone(),
-                what: if k == 0 { "retreat" } else { "approach" },
-            });
-        }
     }
-    // Try start/goal branch pairs, nearest in joint space first, within the limits.
+    // Try start/goal branch pairs, nearest in joint space first, within the limits. The
+    // straight retreat P → P′ and approach Q′ → Q of a branch are planned only when a pair
+    // first needs them (most plans use the first pair: a third of a joint-space plan's work
+    // was retreats and approaches of branches never used).
     let mut pairs: Vec<(usize, usize, f64)> = Vec::new();
-    for (i, (s, _)) in ends[0].iter().enumerate() {
-        for (j, (g, _)) in ends[1].iter().enumerate() {
+    for (i, s) in free[0].iter().enumerate() {
+        for (j, g) in free[1].iter().enumerate() {
             let d = (0..dof)
                 .map(|k| (s.q[k] - g.q[k]).abs())
                 .fold(0.0, f64::max);
@@ -308,6 +333,10 @@ pub fn plan_step<R: Rng>(
         }
     }
     pairs.sort_by(|a, b| a.2.total_cmp(&b.2));
+    let mut offsets = Offsets {
+        segments: [vec![None; free[0].len()], vec![None; free[1].len()]],
+        offset,
+    };
     let mut total = BiRrtStats::default();
     let mut failure = BiRrtFailure::NodeLimit;
     let mut found = None;
@@ -315,13 +344,19 @@ pub fn plan_step<R: Rng>(
     // paper's 500-node trees but not its failure rate), cycling through the branch pairs.
     let attempts = pairs.iter().cycle().take(pairs.len() * MAX_RESTARTS);
     for (i, j, _) in attempts {
+        let (Some(start), Some(goal)) = (
+            offsets.get(&mut motion, &free, 0, *i).map(|o| o.0),
+            offsets.get(&mut motion, &free, 1, *j).map(|o| o.0),
+        ) else {
+            continue;
+        };
         let mut cfg = opts.rrt;
         cfg.time_limit = opts.rrt.time_limit.saturating_sub(t_start.elapsed());
         if cfg.time_limit.is_zero() {
             failure = BiRrtFailure::TimeLimit;
             break;
         }
-        match birrt::plan(&mut motion, ends[0][*i].0, ends[1][*j].0, &cfg, rng) {
+        match birrt::plan(&mut motion, start, goal, &cfg, rng) {
             Ok(r) => {
                 total.iterations += r.stats.iterations;
                 total.tree_nodes = r.stats.tree_nodes;
@@ -336,6 +371,18 @@ pub fn plan_step<R: Rng>(
                 total.tree_nodes = s.tree_nodes;
                 total.sampling_time_s += s.sampling_time_s;
                 total.nearest_time_s += s.nearest_time_s;
+            }
+        }
+    }
+    if found.is_none() {
+        // Every branch of an end blocked: say which (all of its offsets are known by now,
+        // since every pair was tried or skipped).
+        for (k, what) in [(0, "retreat"), (1, "approach")] {
+            if (0..free[k].len()).all(|i| offsets.get(&mut motion, &free, k, i).is_none()) {
+                return Err(PlanError::RetreatBlocked {
+                    step: req.id.clone(),
+                    what,
+                });
             }
         }
     }
@@ -369,9 +416,9 @@ pub fn plan_step<R: Rng>(
     let middle = simplify::smooth(&mut motion, &sc).unwrap_or_else(|| sc.joint_path.clone());
     let smoothed_length_m = tip_length(&motion, &middle);
     // Splice P → P′, the middle, Q′ → Q.
-    let mut path: Vec<[f64; MAX_DOF]> = ends[0][i].1.clone();
+    let mut path: Vec<[f64; MAX_DOF]> = offsets.waypoints(0, i).to_vec();
     path.extend(middle.iter().skip(1));
-    path.extend(ends[1][j].1.iter().rev().skip(1));
+    path.extend(offsets.waypoints(1, j).iter().rev().skip(1));
     let smoothing_time_s = planning_done.elapsed().as_secs_f64();
 
     // Time parameterisation with the URDF velocity limits and the acceleration limit.
@@ -386,8 +433,8 @@ pub fn plan_step<R: Rng>(
     };
     let dense = timing::densify(&jp, opts.sample_joint_step, opts.sample_tip_step, &tip)
         .map_err(internal)?;
-    let times = timing::time_parameterize(&dense, &vmax, &amax).map_err(internal)?;
-    let samples = timing::timed_samples(&dense, &times).map_err(internal)?;
+    let times = timing::time_parameterize(&dense.path, &vmax, &amax).map_err(internal)?;
+    let samples = timing::timed_samples(&dense.path, &times).map_err(internal)?;
     // Safety net: every segment of the assembled path must have been proven free by an edge
     // or polyline check (a segment that was not is checked now), so a defect upstream yields
     // a failed plan, never an unsafe one. The executed samples are linear subdivisions of
@@ -398,10 +445,13 @@ pub fn plan_step<R: Rng>(
             message: "the final trajectory failed re-validation".into(),
         });
     }
-    let path_world: Vec<Vector3<f64>> = samples
-        .iter()
-        .map(|(_, q)| (base_frame * robot.swing_pose(base, q)).translation.vector)
+    // The swing gripper's path at the samples: the tips of the dense path, less the repeated
+    // waypoints that timed_samples merged.
+    let path_world: Vec<Vector3<f64>> = (0..dense.path.len())
+        .filter(|&i| i == 0 || dense.path[i] != dense.path[i - 1])
+        .map(|i| (base_frame * nalgebra::Point3::from(dense.tips[i])).coords)
         .collect();
+    debug_assert_eq!(path_world.len(), samples.len());
     let path_length_m: f64 = path_world.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
     let to_world =
         |edges: &Vec<[Vector3<f64>; 2]>| -> Vec<(nalgebra::Point3<f64>, nalgebra::Point3<f64>)> {

@@ -182,6 +182,10 @@ impl Pair<'_> {
         if x_lo > x_hi {
             return None;
         }
+        // The largest candidate first: the usual answer, without the roots.
+        if x_hi > 0.0 && self.admissible(y, x_hi) {
+            return Some(x_hi);
+        }
         roots.clear();
         roots.extend([x_lo, x_hi]);
         for ((e, d), a) in self.e.iter().zip(self.d).zip(self.amax) {
@@ -202,6 +206,9 @@ impl Pair<'_> {
         let y_hi = y_cap.min(x * MAX_SPEED_RATIO / self.length_ratio);
         if y_lo > y_hi {
             return None;
+        }
+        if y_hi > 0.0 && self.admissible(y_hi, x) {
+            return Some(y_hi);
         }
         roots.clear();
         roots.extend([y_lo, y_hi]);
@@ -296,6 +303,14 @@ fn validate_limits(what: &'static str, limits: &[f64], dof: usize) -> Result<(),
     }
 }
 
+/// A path at the output resolution and the tip position of every waypoint.
+#[derive(Debug, PartialEq)]
+pub struct Densified {
+    pub path: Vec<Vec<f64>>,
+    /// `tip(q)` of each waypoint of `path` (computed by the subdivision anyway).
+    pub tips: Vec<Vector3<f64>>,
+}
+
 /// The path with waypoints inserted on its straight joint-space segments so that between two
 /// consecutive waypoints no joint moves more than `max_joint_step` (rad) and `tip(q)` moves at
 /// most `max_tip_step` (m). Original waypoints are kept exactly. Use it before
@@ -307,16 +322,24 @@ pub fn densify(
     max_joint_step: f64,
     max_tip_step: f64,
     tip: &dyn Fn(&[f64]) -> Vector3<f64>,
-) -> Result<Vec<Vec<f64>>, TimingError> {
+) -> Result<Densified, TimingError> {
     let Some(first) = path.first() else {
-        return Ok(Vec::new());
+        return Ok(Densified {
+            path: Vec::new(),
+            tips: Vec::new(),
+        });
     };
     validate_path(path, first.len())?;
     validate_steps(max_joint_step, max_tip_step)?;
-    let mut out = vec![first.clone()];
+    let mut out = Densified {
+        path: vec![first.clone()],
+        tips: vec![tip(first)],
+    };
     for (i, w) in path.windows(2).enumerate() {
-        for (_, q) in subdivide(i, &w[0], &w[1], max_joint_step, max_tip_step, tip)? {
-            out.push(q);
+        let tip_a = out.tips[out.tips.len() - 1];
+        for (q, p) in subdivide(i, &w[0], &w[1], tip_a, max_joint_step, max_tip_step, tip)? {
+            out.path.push(q);
+            out.tips.push(p);
         }
     }
     Ok(out)
@@ -357,17 +380,22 @@ pub fn timed_samples(
 /// Deepest bisection of a sub-interval before the tip is declared discontinuous.
 const MAX_BISECTIONS: u32 = 40;
 
-/// The fractions `s ∈ (0, 1]` and points `a + s (b − a)` (exactly `b` at `s = 1`) subdividing
-/// segment `index` from `a` to `b`: uniformly to the joint step and the tip chord, then by
-/// bisection wherever the tip, being nonlinear in `q`, still moves too far.
+/// A waypoint and its tip.
+type TipPoint = (Vec<f64>, Vector3<f64>);
+
+/// The points `a + s (b − a)`, `s ∈ (0, 1]` (exactly `b` at `s = 1`), and their tips,
+/// subdividing segment `index` from `a` (tip `tip_a`) to `b`: uniformly to the joint step and
+/// the tip chord, then by bisection wherever the tip, being nonlinear in `q`, still moves too
+/// far.
 fn subdivide(
     index: usize,
     a: &[f64],
     b: &[f64],
+    tip_a: Vector3<f64>,
     max_joint_step: f64,
     max_tip_step: f64,
     tip: &dyn Fn(&[f64]) -> Vector3<f64>,
-) -> Result<Vec<(f64, Vec<f64>)>, TimingError> {
+) -> Result<Vec<TipPoint>, TimingError> {
     let at = |s: f64| -> Vec<f64> {
         if s == 1.0 {
             b.to_vec()
@@ -380,7 +408,7 @@ fn subdivide(
         .zip(b)
         .map(|(a, b)| (b - a).abs())
         .fold(0.0, f64::max);
-    let (tip_a, tip_b) = (tip(a), tip(b));
+    let tip_b = tip(b);
     let chord = (tip_b - tip_a).norm();
     let n = (joint / max_joint_step * (1.0 + 1e-12))
         .max(chord / max_tip_step * (1.0 + 1e-12))
@@ -395,7 +423,7 @@ fn subdivide(
         while let Some((s, q, depth)) = pending.pop() {
             let p = if s == 1.0 { tip_b } else { tip(&q) };
             if (p - p0).norm() <= max_tip_step {
-                out.push((s, q));
+                out.push((q, p));
                 (s0, p0) = (s, p);
                 continue;
             }
@@ -667,7 +695,9 @@ mod tests {
             let path: Vec<Vec<f64>> = (0..5)
                 .map(|_| (0..3).map(|_| rng.gen_range(-2.0..2.0)).collect())
                 .collect();
-            let dense = densify(&path, JOINT_STEP, TIP_STEP, &planar_tip).unwrap();
+            let dense = densify(&path, JOINT_STEP, TIP_STEP, &planar_tip)
+                .unwrap()
+                .path;
             for q in &path {
                 assert!(dense.contains(q));
             }
