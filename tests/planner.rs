@@ -234,3 +234,63 @@ fn same_seed_gives_the_same_plan_bit_for_bit() {
     let b = plan(&w, &r, req, SpaceKind::Task, 3).unwrap();
     assert_eq!(a.step.samples, b.step.samples);
 }
+
+/// A retreat the robot cannot make (2 m along the gripper axis, beyond its reach) fails the
+/// step as a blocked retreat, after every branch at the initial foothold was tried.
+#[test]
+fn an_impossible_retreat_is_reported_as_blocked() {
+    let (w, r) = load("paper-5d");
+    let req = &requests(&w)[0];
+    let opts = PlanOptions {
+        retreat_dz: 2.0,
+        ..PlanOptions::default()
+    };
+    let err = plan_step(&r, &w, req, &opts, &mut ChaCha8Rng::seed_from_u64(1)).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            trussclimb::plan::PlanError::RetreatBlocked {
+                what: "retreat",
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
+/// Shortcut and spline never swing the gripper farther than the path they replace, by the
+/// executed arc (joint segments followed at 0.1 rad), on every step of both paper worlds.
+#[test]
+fn simplification_never_lengthens_the_executed_swing_path() {
+    for world in ["paper-5d", "paper-6d"] {
+        let (w, r) = load(world);
+        for req in &requests(&w) {
+            for space in [SpaceKind::Task, SpaceKind::Joint] {
+                for seed in 1..=3 {
+                    let p = plan(&w, &r, req, space, seed).expect("plans");
+                    let ctx = format!("{world} {} {space:?} seed {seed}", req.id);
+                    assert!(p.shortcut_length_m <= p.raw_length_m + 1e-9, "{ctx}");
+                    assert!(p.smoothed_length_m <= p.shortcut_length_m + 1e-9, "{ctx}");
+                }
+            }
+        }
+    }
+}
+
+/// On paper-6d S1 both footholds have mirror wrist solutions exactly as near each other;
+/// the pair at the i2 limit (±π) cannot follow the straight task-space line and flipped the
+/// wrist twice (4.4–4.9 m of swing path on 4 of 5 seeds). The pair away from the limits is
+/// tried first: well under 2 m on every seed (0.85–1.15 m measured on seeds 1–5).
+#[test]
+fn paper_6d_s1_does_not_flip_the_wrist() {
+    let (w, r) = load("paper-6d");
+    let req = requests(&w).into_iter().find(|q| q.id == "S1").unwrap();
+    for seed in 1..=10 {
+        let p = plan(&w, &r, &req, SpaceKind::Task, seed).expect("plans");
+        assert!(
+            p.step.stats.path_length_m < 2.0,
+            "seed {seed}: {} m",
+            p.step.stats.path_length_m
+        );
+    }
+}

@@ -96,11 +96,13 @@ pub enum Command {
     },
     /// Reproduce the paper's Table 1 and compare with the `rrt` crate, in one run.
     Bench {
-        /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: paper-5d]
+        /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: both paper worlds]
         world: Option<String>,
         /// Runs per robot and planner (the paper: 50).
         #[arg(long, default_value_t = 50)]
         runs: usize,
+        /// Planner space to time: task (the paper's Bi-RRT), joint, or both; the `rrt` crate's
+        /// joint-space baseline runs in every case.
         #[arg(long, value_enum, default_value_t = BenchSpace::All)]
         space: BenchSpace,
         /// Print one JSON document on stdout instead of the human report.

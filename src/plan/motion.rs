@@ -20,7 +20,7 @@ use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 
 use super::space::{Space, State, Target, frame_5d};
 use crate::collision::Checker;
-use crate::robot::{IkSolutions, MAX_DOF, Robot, RobotKind};
+use crate::robot::{MAX_DOF, Robot, RobotKind};
 use crate::world::Gripper;
 
 /// Resolutions of the motion validator.
@@ -83,7 +83,6 @@ pub struct Motion<'a> {
     base: Gripper,
     sweep_radii: [f64; MAX_DOF],
     shoulder: Point3<f64>,
-    ik: IkSolutions,
     waypoints: Vec<[f64; MAX_DOF]>,
     budgets: Vec<f64>,
     /// Every joint segment a polyline check has proven free (exact endpoints, either order).
@@ -105,6 +104,10 @@ fn segment_key(a: &[f64; MAX_DOF], b: &[f64; MAX_DOF]) -> SegmentKey {
     key
 }
 
+/// Largest joint step (rad) between the FK points of `Motion::tip_arc_cumulative`: the
+/// chord of a 0.1 rad circular arc is within 0.05 % of the arc.
+const ARC_JOINT_STEP: f64 = 0.1;
+
 /// max_j |a_j − b_j|
 fn jump(a: &[f64; MAX_DOF], b: &[f64; MAX_DOF], dof: usize) -> f64 {
     (0..dof).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max)
@@ -122,7 +125,6 @@ impl<'a> Motion<'a> {
             cfg,
             stats: MotionStats::default(),
             base,
-            ik: IkSolutions::default(),
             waypoints: Vec::new(),
             budgets: Vec::new(),
             proven: HashSet::default(),
@@ -132,6 +134,43 @@ impl<'a> Motion<'a> {
 
     pub fn base(&self) -> Gripper {
         self.base
+    }
+
+    /// The swing gripper's path length (base frame) along the joint polyline `path` at every
+    /// waypoint, from 0: each straight joint segment is followed at ARC_JOINT_STEP, so this
+    /// is the executed arc, not the chords between waypoints (a joint-space segment between
+    /// waypoints 0.1 m apart can swing the gripper through 2 m).
+    pub fn tip_arc_cumulative(&self, path: &[[f64; MAX_DOF]]) -> Vec<f64> {
+        let dof = self.space.dof;
+        let tip = |q: &[f64]| self.robot.swing_pose(self.base, q).translation.vector;
+        let mut out = Vec::with_capacity(path.len());
+        let Some(first) = path.first() else {
+            return out;
+        };
+        out.push(0.0);
+        let (mut len, mut prev) = (0.0, tip(&first[..dof]));
+        for w in path.windows(2) {
+            let n = (jump(&w[0], &w[1], dof) / ARC_JOINT_STEP).ceil().max(1.0) as usize;
+            for k in 1..=n {
+                let f = k as f64 / n as f64;
+                let mut q = w[1];
+                if k < n {
+                    for j in 0..dof {
+                        q[j] = w[0][j] + (w[1][j] - w[0][j]) * f;
+                    }
+                }
+                let p = tip(&q[..dof]);
+                len += (p - prev).norm();
+                prev = p;
+            }
+            out.push(len);
+        }
+        out
+    }
+
+    /// [`Self::tip_arc_cumulative`]'s total.
+    pub fn tip_arc(&self, path: &[[f64; MAX_DOF]]) -> f64 {
+        self.tip_arc_cumulative(path).last().copied().unwrap_or(0.0)
     }
 
     /// A state from joints (FK for the pose).
@@ -176,24 +215,14 @@ impl<'a> Motion<'a> {
             Target::Pose { .. } => {
                 let pose = self.target_pose(t, prev)?;
                 let t0 = self.timed.then(Instant::now);
-                self.robot.ik(self.base, &pose, &mut self.ik);
+                let q = self
+                    .robot
+                    .ik_nearest(self.base, &pose, &prev.q[..self.space.dof]);
                 self.stats.ik_calls += 1;
                 if let Some(t0) = t0 {
                     self.stats.ik_time += t0.elapsed();
                 }
-                let dof = self.space.dof;
-                let mut best: Option<(f64, usize)> = None;
-                for (i, s) in self.ik.iter().enumerate() {
-                    let d = (0..dof)
-                        .map(|k| (s[k] - prev.q[k]).abs())
-                        .fold(0.0, f64::max);
-                    if best.is_none_or(|(bd, _)| d < bd) {
-                        best = Some((d, i));
-                    }
-                }
-                let (_, i) = best?;
-                let mut q = [0.0; MAX_DOF];
-                q[..dof].copy_from_slice(self.ik.get(i));
+                let q = q?;
                 let n = match t {
                     Target::Pose { n, .. } if self.space.robot_kind == RobotKind::Climbot5D => *n,
                     _ => nalgebra::Unit::new_unchecked(pose.rotation * Vector3::x()),

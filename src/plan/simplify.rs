@@ -21,15 +21,18 @@ pub struct Shortcut {
 }
 
 /// Greedy shortcut: from each kept vertex, jump to the farthest later vertex reachable by a
-/// valid straight edge (in the planning space) that lands on the same joints. Where no
-/// shortcut exists, the validated tree edge (`joint_path` between the two vertices, found by
-/// `vertex_path_index`) is kept as it is.
+/// valid straight edge (in the planning space) that lands on the same joints and does not
+/// swing the gripper farther than the path it replaces (by the executed arc: an edge that
+/// falls back to a joint segment can be short between its ends yet swing the gripper
+/// metres). Where no shortcut exists, the validated tree edge (`joint_path` between the two
+/// vertices, found by `vertex_path_index`) is kept as it is.
 pub fn shortcut(
     motion: &mut Motion<'_>,
     vertices: &[State],
     joint_path: &[[f64; MAX_DOF]],
     vertex_path_index: &[usize],
 ) -> Shortcut {
+    let arc = motion.tip_arc_cumulative(joint_path);
     let mut kept = vec![vertices[0]];
     let mut out = vec![vertices[0].q];
     let mut i = 0;
@@ -38,9 +41,12 @@ pub fn shortcut(
         let mut found = None;
         for j in (i + 2..vertices.len()).rev() {
             buf.clear();
+            buf.push(vertices[i].q);
             let t = motion.space.target_of(&vertices[j]);
             if let Some(st) = motion.edge(&vertices[i], &t, &mut buf)
                 && same_q(&st.q, &vertices[j].q, motion.space.dof)
+                && motion.tip_arc(&buf)
+                    <= arc[vertex_path_index[j]] - arc[vertex_path_index[i]] + 1e-9
             {
                 found = Some(j);
                 break;
@@ -48,7 +54,7 @@ pub fn shortcut(
         }
         let next = match found {
             Some(j) => {
-                out.extend_from_slice(&buf);
+                out.extend_from_slice(&buf[1..]);
                 j
             }
             None => {

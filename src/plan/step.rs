@@ -178,25 +178,6 @@ fn hit_text(robot: &Robot, world: &World, hit: &Option<Hit>) -> String {
     }
 }
 
-/// Joint polyline length of the swing gripper's grasp origin (base frame).
-fn tip_length(motion: &Motion<'_>, path: &[[f64; MAX_DOF]]) -> f64 {
-    let dof = motion.space.dof;
-    let mut len = 0.0;
-    let mut prev: Option<Vector3<f64>> = None;
-    for q in path {
-        let p = motion
-            .robot
-            .swing_pose(motion.base(), &q[..dof])
-            .translation
-            .vector;
-        if let Some(a) = prev {
-            len += (p - a).norm();
-        }
-        prev = Some(p);
-    }
-    len
-}
-
 /// The straight pre/post-process segment from the foothold state to its offset pose
 /// (eq. 5–7), validated like any edge. Returns the offset state and the waypoints.
 fn offset_segment(motion: &mut Motion<'_>, at: &State, offset: &Isometry3<f64>) -> Option<Offset> {
@@ -319,20 +300,32 @@ pub fn plan_step<R: Rng>(
             });
         }
     }
-    // Try start/goal branch pairs, nearest in joint space first, within the limits. The
-    // straight retreat P → P′ and approach Q′ → Q of a branch are planned only when a pair
-    // first needs them (most plans use the first pair: a third of a joint-space plan's work
-    // was retreats and approaches of branches never used).
-    let mut pairs: Vec<(usize, usize, f64)> = Vec::new();
+    // Try start/goal branch pairs, nearest in joint space first; among equally near pairs
+    // (the wrist's mirror solutions are exactly as far apart) the one farthest from the
+    // joint limits first: a branch at a limit (an i-joint at ±π) cannot follow the straight
+    // task-space line and flips its wrist on the way (measured on paper-6d S1: 4.4–4.9 m of
+    // swing-gripper path on 4 of 5 seeds, where the mirror branch gives 0.9 m). The straight
+    // retreat P → P′ and approach Q′ → Q of a branch are planned only when a pair first needs
+    // them (half of that work went to branches never used: 9 % of a joint-space plan).
+    let limit_margin = |q: &[f64; MAX_DOF]| {
+        robot
+            .joints
+            .iter()
+            .zip(q)
+            .map(|(j, v)| (v - j.lower).min(j.upper - v))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut pairs: Vec<(usize, usize, f64, f64)> = Vec::new();
     for (i, s) in free[0].iter().enumerate() {
         for (j, g) in free[1].iter().enumerate() {
             let d = (0..dof)
                 .map(|k| (s.q[k] - g.q[k]).abs())
                 .fold(0.0, f64::max);
-            pairs.push((i, j, d));
+            let margin = limit_margin(&s.q).min(limit_margin(&g.q));
+            pairs.push((i, j, (d * 1e6).round(), margin));
         }
     }
-    pairs.sort_by(|a, b| a.2.total_cmp(&b.2));
+    pairs.sort_by(|a, b| a.2.total_cmp(&b.2).then(b.3.total_cmp(&a.3)));
     let mut offsets = Offsets {
         segments: [vec![None; free[0].len()], vec![None; free[1].len()]],
         offset,
@@ -343,7 +336,7 @@ pub fn plan_step<R: Rng>(
     // A tree pair that hits the node limit is restarted afresh (random restarts keep the
     // paper's 500-node trees but not its failure rate), cycling through the branch pairs.
     let attempts = pairs.iter().cycle().take(pairs.len() * MAX_RESTARTS);
-    for (i, j, _) in attempts {
+    for (i, j, _, _) in attempts {
         let (Some(start), Some(goal)) = (
             offsets.get(&mut motion, &free, 0, *i).map(|o| o.0),
             offsets.get(&mut motion, &free, 1, *j).map(|o| o.0),
@@ -405,16 +398,23 @@ pub fn plan_step<R: Rng>(
     let planning_done = Instant::now();
 
     // Smoothing: shortcut, then the B-spline (falls back to the shortcut polyline).
-    let raw_length_m = tip_length(&motion, &result.joint_path);
+    let raw_length_m = motion.tip_arc(&result.joint_path);
     let sc = simplify::shortcut(
         &mut motion,
         &result.vertices,
         &result.joint_path,
         &result.vertex_path_index,
     );
-    let shortcut_length_m = tip_length(&motion, &sc.joint_path);
-    let middle = simplify::smooth(&mut motion, &sc).unwrap_or_else(|| sc.joint_path.clone());
-    let smoothed_length_m = tip_length(&motion, &middle);
+    let shortcut_length_m = motion.tip_arc(&sc.joint_path);
+    // The spline replaces the shortcut polyline unless it swings the gripper farther (its
+    // edges may fall back to joint segments too).
+    let (middle, smoothed_length_m) = simplify::smooth(&mut motion, &sc)
+        .map(|spline| {
+            let len = motion.tip_arc(&spline);
+            (spline, len)
+        })
+        .filter(|(_, len)| *len <= shortcut_length_m)
+        .unwrap_or_else(|| (sc.joint_path.clone(), shortcut_length_m));
     // Splice P → P′, the middle, Q′ → Q.
     let mut path: Vec<[f64; MAX_DOF]> = offsets.waypoints(0, i).to_vec();
     path.extend(middle.iter().skip(1));

@@ -222,6 +222,53 @@ impl IkModel {
     pub fn solve(&self, target: &Isometry3<f64>, joints: &[JointInfo], out: &mut IkSolutions) {
         out.n = 0;
         out.dof = self.screws.len();
+        self.each_candidate(target, joints, |q| {
+            if self.reproduces(q, target) {
+                out.push(q);
+            }
+        });
+    }
+
+    /// The solution of [`Self::solve`] nearest `near` (max-norm over the joints; the first of
+    /// equals), verified by FK only in order of distance until one reproduces the target.
+    pub fn solve_nearest(
+        &self,
+        target: &Isometry3<f64>,
+        joints: &[JointInfo],
+        near: &[f64],
+    ) -> Option<[f64; MAX_DOF]> {
+        let dof = self.screws.len();
+        let mut cands = [(0.0, [0.0; MAX_DOF]); MAX_SOLUTIONS];
+        let mut n = 0;
+        self.each_candidate(target, joints, |q| {
+            if n < MAX_SOLUTIONS {
+                let d = (0..dof).map(|k| (q[k] - near[k]).abs()).fold(0.0, f64::max);
+                cands[n].0 = d;
+                cands[n].1[..dof].copy_from_slice(q);
+                n += 1;
+            }
+        });
+        let cands = &mut cands[..n];
+        cands.sort_by(|a, b| a.0.total_cmp(&b.0)); // stable: the first of equals stays first
+        cands
+            .iter()
+            .find(|(_, q)| self.reproduces(&q[..dof], target))
+            .map(|(_, q)| *q)
+    }
+
+    /// Calls `f` with every analytic solution within the joint limits, in branch order, not
+    /// yet verified by FK (see [`Self::reproduces`]).
+    fn each_candidate(
+        &self,
+        target: &Isometry3<f64>,
+        joints: &[JointInfo],
+        mut f: impl FnMut(&[f64]),
+    ) {
+        let mut accept = |theta: &[f64]| {
+            if let Some(q) = self.to_joints(theta, joints) {
+                f(&q[..self.screws.len()]);
+            }
+        };
         let r = target.rotation.to_rotation_matrix();
         let p = target.translation.vector;
         if !p.iter().all(|v| v.is_finite()) || !r.matrix().iter().all(|v| v.is_finite()) {
@@ -267,7 +314,7 @@ impl IkModel {
                         th[3] = (-mz.y).atan2(mz.z);
                         let rz = Rotation3::from_axis_angle(&Vector3::x_axis(), -th[3]) * m;
                         th[4] = rz[(1, 0)].atan2(rz[(0, 0)]);
-                        self.accept(&th[..5], target, joints, out);
+                        accept(&th[..5]);
                     }
                     RobotKind::Climbot6D => {
                         // m = Rz(a)·Rx(b)·Rz(c), the Z–X–Z spherical wrist.
@@ -282,14 +329,14 @@ impl IkModel {
                             } else {
                                 (-m[(1, 0)]).atan2(m[(0, 0)])
                             };
-                            self.accept(&th, target, joints, out);
+                            accept(&th);
                         } else {
                             for ws in [1.0, -1.0] {
                                 let s = ws * sb;
                                 th[3] = (m[(0, 2)] / s).atan2(-m[(1, 2)] / s);
                                 th[4] = s.atan2(cb);
                                 th[5] = (m[(2, 0)] / s).atan2(m[(2, 1)] / s);
-                                self.accept(&th, target, joints, out);
+                                accept(&th);
                             }
                         }
                     }
@@ -298,24 +345,22 @@ impl IkModel {
         }
     }
 
-    /// Converts physical angles to joint coordinates, applies limits, verifies by FK.
-    fn accept(
-        &self,
-        theta: &[f64],
-        target: &Isometry3<f64>,
-        joints: &[JointInfo],
-        out: &mut IkSolutions,
-    ) {
+    /// Physical angles to joint coordinates, `None` outside the limits.
+    fn to_joints(&self, theta: &[f64], joints: &[JointInfo]) -> Option<[f64; MAX_DOF]> {
         let mut q = [0.0; MAX_DOF];
         for (s, th) in self.screws.iter().zip(theta) {
             let v = wrap(s.sign * th);
             let lim = &joints[s.joint];
             if v < lim.lower - 1e-12 || v > lim.upper + 1e-12 {
-                return;
+                return None;
             }
             q[s.joint] = v.clamp(lim.lower, lim.upper);
         }
-        let q = &q[..self.screws.len()];
+        Some(q)
+    }
+
+    /// Whether FK of `q` reproduces `target` within the acceptance tolerances.
+    fn reproduces(&self, q: &[f64], target: &Isometry3<f64>) -> bool {
         let got = self.tip_pose(q);
         let dp = (got.translation.vector - target.translation.vector).norm();
         let (rg, rt) = (
@@ -323,8 +368,6 @@ impl IkModel {
             target.rotation.to_rotation_matrix(),
         );
         let dr = (rg.matrix() - rt.matrix()).abs().max();
-        if dp <= ACCEPT_TOL && dr <= ACCEPT_TOL_ROT {
-            out.push(q);
-        }
+        dp <= ACCEPT_TOL && dr <= ACCEPT_TOL_ROT
     }
 }

@@ -349,6 +349,20 @@ impl Robot {
         self.ik.solve(&t, &self.joints, out);
     }
 
+    /// The IK solution nearest `near` (see [`ik::IkModel::solve_nearest`]).
+    pub fn ik_nearest(
+        &self,
+        base: Gripper,
+        target: &Isometry3<f64>,
+        near: &[f64],
+    ) -> Option<[f64; MAX_DOF]> {
+        let t = match base {
+            Gripper::G1 => *target,
+            Gripper::G2 => target.inverse(),
+        };
+        self.ik.solve_nearest(&t, &self.joints, near)
+    }
+
     /// IK solutions as vectors (convenience for non-hot paths).
     pub fn ik_all(&self, base: Gripper, target: &Isometry3<f64>) -> Vec<Vec<f64>> {
         let mut s = IkSolutions::default();
