@@ -27,12 +27,9 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
                 .iter()
                 .filter(|q| !checker.in_collision(&robot, q))
                 .count();
-            // The best IK solution's clearance and the pair that limits it.
-            let best = sols
-                .iter()
-                .map(|q| checker.clearance(&robot, q))
-                .max_by(|a, b| a.0.total_cmp(&b.0));
-            let pair = match best.as_ref().and_then(|b| b.1.as_ref()) {
+            // The best IK solution's clearance and the pair that limits it; and the same
+            // against the poles only (a structural self pair often limits the first).
+            let name = |hit: Option<&Hit>| match hit {
                 Some(Hit::Pole { link, pole, .. }) => format!(
                     "{} vs pole {}",
                     robot.links[*link].name, world.poles[*pole].id
@@ -45,13 +42,26 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
                 }
                 None => String::new(),
             };
-            let best = best.map(|b| b.0);
+            let best_of = |c: Vec<(f64, Option<Hit>)>| {
+                c.into_iter()
+                    .max_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|(d, hit)| (d, name(hit.as_ref())))
+                    .unzip()
+            };
+            let (best, pair): (Option<f64>, Option<String>) =
+                best_of(sols.iter().map(|q| checker.clearance(&robot, q)).collect());
+            let (best_pole, pole_pair): (Option<f64>, Option<String>) = best_of(
+                sols.iter()
+                    .map(|q| checker.pole_clearance(&robot, q))
+                    .collect(),
+            );
             if free == 0 {
                 step_ok = false;
             }
             ends.push(
                 json!({"end": end, "foothold": world.footholds[fh].id, "ik_solutions": sols.len(),
-                "collision_free": free, "best_clearance_m": best, "closest_pair": pair}),
+                "collision_free": free, "best_clearance_m": best, "closest_pair": pair.unwrap_or_default(),
+                "best_pole_clearance_m": best_pole, "closest_pole_pair": pole_pair.unwrap_or_default()}),
             );
         }
         all_ok &= step_ok;
@@ -80,20 +90,21 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
                 .into_iter()
                 .flatten()
                 .map(|e| {
+                    let mm = |c: &str, pair: &str| {
+                        e[c].as_f64()
+                            .map(|c| {
+                                format!("{:.1} mm ({})", c * 1e3, e[pair].as_str().unwrap_or(""))
+                            })
+                            .unwrap_or("-".into())
+                    };
                     format!(
-                        "{} {}: {} IK, {} free, clearance {}",
+                        "{} {}: {} IK, {} free, clearance {}, to the poles {}",
                         e["end"].as_str().unwrap_or(""),
                         e["foothold"].as_str().unwrap_or(""),
                         e["ik_solutions"],
                         e["collision_free"],
-                        e["best_clearance_m"]
-                            .as_f64()
-                            .map(|c| format!(
-                                "{:.1} mm ({})",
-                                c * 1e3,
-                                e["closest_pair"].as_str().unwrap_or("")
-                            ))
-                            .unwrap_or("-".into())
+                        mm("best_clearance_m", "closest_pair"),
+                        mm("best_pole_clearance_m", "closest_pole_pair"),
                     )
                 })
                 .collect();

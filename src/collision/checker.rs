@@ -483,6 +483,32 @@ impl Checker {
     /// Smallest clearance (distance minus radii, margin not subtracted) over every checked
     /// pair, and the pair that has it.
     pub fn clearance(&mut self, robot: &Robot, q: &[f64]) -> (f64, Option<Hit>) {
+        let mut best = self.pole_clearance(robot, q);
+        for &(i, j) in &self.self_pairs {
+            let (a, b) = (&self.world_caps[i as usize], &self.world_caps[j as usize]);
+            let d = segment_distance_squared(&a.a, &a.b, &b.a, &b.b).sqrt() - a.radius - b.radius;
+            if d < best.0 {
+                let (la, lb) = (
+                    self.capsules[i as usize].link,
+                    self.capsules[j as usize].link,
+                );
+                best = (
+                    d,
+                    Some(Hit::SelfContact {
+                        link_a: la,
+                        link_b: lb,
+                        clearance: d,
+                    }),
+                );
+            }
+        }
+        best
+    }
+
+    /// [`Self::clearance`] over the link–pole pairs only (the held pole excepted for the
+    /// base gripper): how close the robot comes to the truss, without the structural self
+    /// pairs that sit at a fixed small distance in any configuration.
+    pub fn pole_clearance(&mut self, robot: &Robot, q: &[f64]) -> (f64, Option<Hit>) {
         self.place(robot, q);
         for k in 0..self.link_spheres.len() {
             self.place_link(k);
@@ -505,24 +531,6 @@ impl Checker {
                         }),
                     );
                 }
-            }
-        }
-        for &(i, j) in &self.self_pairs {
-            let (a, b) = (&self.world_caps[i as usize], &self.world_caps[j as usize]);
-            let d = segment_distance_squared(&a.a, &a.b, &b.a, &b.b).sqrt() - a.radius - b.radius;
-            if d < best.0 {
-                let (la, lb) = (
-                    self.capsules[i as usize].link,
-                    self.capsules[j as usize].link,
-                );
-                best = (
-                    d,
-                    Some(Hit::SelfContact {
-                        link_a: la,
-                        link_b: lb,
-                        clearance: d,
-                    }),
-                );
             }
         }
         best

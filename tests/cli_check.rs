@@ -1,0 +1,70 @@
+//! `trussclimb check --json` as a user runs it, its pole clearances against parry's exact
+//! distance between the URDF shapes and the poles.
+
+use std::process::Command;
+
+use parry3d_f64::shape::Shape as PShape;
+
+mod common;
+use common::{load, pole_shape, robot_shapes, to_ppose};
+
+/// Every end reports a pole clearance that is a capsule-model lower bound of parry's exact
+/// distance (best IK solution vs best IK solution), names a pole, and is no smaller than the
+/// clearance over all pairs (which includes the structural self pairs).
+#[test]
+fn check_reports_pole_clearances_below_the_exact_distance() {
+    let out = Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+        .args(["check", "paper-5d", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (w, r) = load("paper-5d");
+    let shapes = robot_shapes(&r);
+    let poles: Vec<(Box<dyn PShape>, _)> = w.poles.iter().map(pole_shape).collect();
+    for (s, js) in w.steps.iter().zip(v["steps"].as_array().unwrap()) {
+        let base_frame = w.footholds[s.base].frame;
+        let held = w.footholds[s.base].pole;
+        let base_group = r.links[r.grasp_link(s.base_gripper)].group;
+        for ((_, fh), je) in [("from", s.from), ("to", s.to)]
+            .iter()
+            .zip(js["ends"].as_array().unwrap())
+        {
+            let capsule = je["best_pole_clearance_m"].as_f64().unwrap();
+            let all = je["best_clearance_m"].as_f64().unwrap();
+            assert!(capsule >= all, "{}: {capsule} < {all}", s.id);
+            assert!(je["closest_pole_pair"].as_str().unwrap().contains("pole"));
+            let target = base_frame.inverse() * w.footholds[*fh].frame;
+            let exact = r
+                .ik_all(s.base_gripper, &target)
+                .iter()
+                .map(|q| {
+                    let poses = r.link_poses(s.base_gripper, q);
+                    let mut best = f64::INFINITY;
+                    for (link, shape, o) in &shapes {
+                        let pose = to_ppose(&(base_frame * poses[*link] * o));
+                        for (k, (ps, pp)) in poles.iter().enumerate() {
+                            if k == held && r.links[*link].group == base_group {
+                                continue;
+                            }
+                            let d = parry3d_f64::query::distance(
+                                &pose,
+                                shape.as_ref(),
+                                &to_ppose(pp),
+                                ps.as_ref(),
+                            )
+                            .unwrap();
+                            best = best.min(d.distance);
+                        }
+                    }
+                    best
+                })
+                .fold(f64::NEG_INFINITY, f64::max);
+            assert!(
+                capsule <= exact + 1e-9,
+                "{}: capsules {capsule} > exact {exact}",
+                s.id
+            );
+        }
+    }
+}
