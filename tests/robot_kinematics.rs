@@ -217,3 +217,43 @@ fn climbot5d_ik_accepts_rounding_off_the_robot_plane_and_every_solution_is_withi
         }
     }
 }
+
+/// `ik_nearest` is the first of the nearest (max-norm) of all IK solutions, bit for bit, for
+/// neighbours near and far (it solves the far shoulder branch only when it must), on both
+/// robots and both bases; `None` exactly when there is no solution.
+#[test]
+fn ik_nearest_is_the_nearest_of_all_solutions() {
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    for robot in robots() {
+        let dof = robot.dof();
+        for base in [Gripper::G1, Gripper::G2] {
+            for _ in 0..3000 {
+                let q = random_q(&robot, &mut rng);
+                let target = robot.swing_pose(base, &q);
+                let spread = [0.02, 0.3, 3.0][rng.gen_range(0..3)];
+                let near: Vec<f64> = q
+                    .iter()
+                    .map(|v| v + rng.gen_range(-spread..spread))
+                    .collect();
+                let all = robot.ik_all(base, &target);
+                let mut expected: Option<(f64, &Vec<f64>)> = None;
+                for s in &all {
+                    let d = s
+                        .iter()
+                        .zip(&near)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0.0, f64::max);
+                    if expected.is_none_or(|(e, _)| d < e) {
+                        expected = Some((d, s));
+                    }
+                }
+                let got = robot.ik_nearest(base, &target, &near);
+                match (expected, got) {
+                    (None, None) => {}
+                    (Some((_, e)), Some(g)) => assert_eq!(&g[..dof], &e[..], "{q:?} near {near:?}"),
+                    (e, g) => panic!("{q:?} near {near:?}: expected {e:?}, got {g:?}"),
+                }
+            }
+        }
+    }
+}

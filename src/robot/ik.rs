@@ -9,6 +9,8 @@
 //! 6D: a Z–X–Z spherical wrist with two branches). A g2 base is handled by the caller as the
 //! inverse transform with this same solver.
 
+use std::f64::consts::PI;
+
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use super::tree::{Edge, RootedTree};
@@ -92,6 +94,9 @@ pub struct IkModel {
 }
 
 fn wrap(a: f64) -> f64 {
+    if a > -PI && a <= PI {
+        return a; // what fmod gives too, without its cost
+    }
     let mut x = a % std::f64::consts::TAU;
     if x > std::f64::consts::PI {
         x -= std::f64::consts::TAU;
@@ -230,7 +235,9 @@ impl IkModel {
     }
 
     /// The solution of [`Self::solve`] nearest `near` (max-norm over the joints; the first of
-    /// equals), verified by FK only in order of distance until one reproduces the target.
+    /// equals in branch order), verified by FK only in order of distance until one reproduces
+    /// the target. The shoulder branch nearer `near` in the first joint is solved first; the
+    /// other (the first joint turned by π) only if it could hold a nearer solution.
     pub fn solve_nearest(
         &self,
         target: &Isometry3<f64>,
@@ -238,22 +245,64 @@ impl IkModel {
         near: &[f64],
     ) -> Option<[f64; MAX_DOF]> {
         let dof = self.screws.len();
-        let mut cands = [(0.0, [0.0; MAX_DOF]); MAX_SOLUTIONS];
+        let theta1 = self.shoulder_angle(target)?;
+        let first = &self.screws[0];
+        // Each branch's distance in the first joint (its solutions share it, to the clamp).
+        let d1 = |b: usize| (wrap(first.sign * (theta1 + b as f64 * PI)) - near[first.joint]).abs();
+        let order = if d1(1) < d1(0) { [1, 0] } else { [0, 1] };
+        // (distance, index in branch order, q)
+        let mut cands = [(0.0, 0, [0.0; MAX_DOF]); MAX_SOLUTIONS];
         let mut n = 0;
-        self.each_candidate(target, joints, |q| {
-            if n < MAX_SOLUTIONS {
-                let d = (0..dof).map(|k| (q[k] - near[k]).abs()).fold(0.0, f64::max);
-                cands[n].0 = d;
-                cands[n].1[..dof].copy_from_slice(q);
-                n += 1;
+        let collect = |branch: usize, cands: &mut [(f64, usize, [f64; MAX_DOF])], n: &mut usize| {
+            let mut k = 0;
+            self.branch_candidates(target, theta1, branch, joints, |q| {
+                if *n < MAX_SOLUTIONS {
+                    let d = (0..dof).map(|j| (q[j] - near[j]).abs()).fold(0.0, f64::max);
+                    cands[*n] = (d, branch * MAX_SOLUTIONS + k, [0.0; MAX_DOF]);
+                    cands[*n].2[..dof].copy_from_slice(q);
+                    *n += 1;
+                }
+                k += 1;
+            });
+        };
+        let nearest_verified = |cands: &mut [(f64, usize, [f64; MAX_DOF])]| {
+            cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            cands
+                .iter()
+                .find(|(_, _, q)| self.reproduces(&q[..dof], target))
+                .map(|(d, _, q)| (*d, *q))
+        };
+        collect(order[0], &mut cands, &mut n);
+        if let Some((d, q)) = nearest_verified(&mut cands[..n])
+            && d < d1(order[1]) - 1e-9
+        {
+            return Some(q);
+        }
+        collect(order[1], &mut cands, &mut n);
+        nearest_verified(&mut cands[..n]).map(|(_, q)| q)
+    }
+
+    /// The base rotation θ1 of the first shoulder branch (the second is θ1 + π): the arm
+    /// plane (y–z at zero) must contain the wrist point W (and, 5D, the tip). `None` for a
+    /// non-finite target.
+    fn shoulder_angle(&self, target: &Isometry3<f64>) -> Option<f64> {
+        let r = target.rotation.to_rotation_matrix();
+        let p = target.translation.vector;
+        if !p.iter().all(|v| v.is_finite()) || !r.matrix().iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let w = p + r * self.wrist_dir_tip * self.dims.l4;
+        let radial = (w.x * w.x + w.y * w.y).sqrt();
+        Some(if radial > 1e-12 {
+            (-w.x).atan2(w.y)
+        } else {
+            let d = p - w;
+            if (d.x * d.x + d.y * d.y).sqrt() > 1e-12 {
+                (-d.x).atan2(d.y)
+            } else {
+                0.0
             }
-        });
-        let cands = &mut cands[..n];
-        cands.sort_by(|a, b| a.0.total_cmp(&b.0)); // stable: the first of equals stays first
-        cands
-            .iter()
-            .find(|(_, q)| self.reproduces(&q[..dof], target))
-            .map(|(_, q)| *q)
+        })
     }
 
     /// Calls `f` with every analytic solution within the joint limits, in branch order, not
@@ -264,80 +313,79 @@ impl IkModel {
         joints: &[JointInfo],
         mut f: impl FnMut(&[f64]),
     ) {
+        if let Some(theta1) = self.shoulder_angle(target) {
+            for branch in 0..2 {
+                self.branch_candidates(target, theta1, branch, joints, &mut f);
+            }
+        }
+    }
+
+    /// [`Self::each_candidate`] of one shoulder branch (base rotation θ1 + branch·π): the
+    /// planar two-link elbow's two solutions, then the wrist.
+    fn branch_candidates(
+        &self,
+        target: &Isometry3<f64>,
+        theta1_0: f64,
+        branch: usize,
+        joints: &[JointInfo],
+        mut f: impl FnMut(&[f64]),
+    ) {
         let mut accept = |theta: &[f64]| {
             if let Some(q) = self.to_joints(theta, joints) {
                 f(&q[..self.screws.len()]);
             }
         };
         let r = target.rotation.to_rotation_matrix();
-        let p = target.translation.vector;
-        if !p.iter().all(|v| v.is_finite()) || !r.matrix().iter().all(|v| v.is_finite()) {
+        let w = target.translation.vector + r * self.wrist_dir_tip * self.dims.l4;
+        let (l2, l3) = (self.dims.l2, self.dims.l3);
+        let r0t = self.tip0.rotation.to_rotation_matrix().inverse();
+        let theta1 = theta1_0 + branch as f64 * PI;
+        let rz1_inv = Rotation3::from_axis_angle(&Vector3::z_axis(), -theta1);
+        let wp = rz1_inv * w; // in the arm plane: wp.x ≈ 0
+        let (u, v) = (-wp.y, wp.z - self.h[0]);
+        let c3 = (u * u + v * v - l2 * l2 - l3 * l3) / (2.0 * l2 * l3);
+        if c3.abs() > 1.0 + 1e-12 {
             return;
         }
-        let w = p + r * self.wrist_dir_tip * self.dims.l4;
-        let (l2, l3) = (self.dims.l2, self.dims.l3);
-        let radial = (w.x * w.x + w.y * w.y).sqrt();
-        // Base rotation: the arm plane (y–z at zero) must contain W (and, 5D, the tip).
-        let theta1_0 = if radial > 1e-12 {
-            (-w.x).atan2(w.y)
-        } else {
-            let d = p - w;
-            if (d.x * d.x + d.y * d.y).sqrt() > 1e-12 {
-                (-d.x).atan2(d.y)
-            } else {
-                0.0
-            }
-        };
-        let r0t = self.tip0.rotation.to_rotation_matrix().inverse();
-        for branch in 0..2 {
-            let theta1 = theta1_0 + branch as f64 * std::f64::consts::PI;
-            let rz1_inv = Rotation3::from_axis_angle(&Vector3::z_axis(), -theta1);
-            let wp = rz1_inv * w; // in the arm plane: wp.x ≈ 0
-            let (u, v) = (-wp.y, wp.z - self.h[0]);
-            let c3 = (u * u + v * v - l2 * l2 - l3 * l3) / (2.0 * l2 * l3);
-            if c3.abs() > 1.0 + 1e-12 {
-                continue;
-            }
-            let c3 = c3.clamp(-1.0, 1.0);
-            for elbow in [1.0, -1.0] {
-                let theta3 = elbow * c3.acos();
-                let theta2 = u.atan2(v) - (l3 * theta3.sin()).atan2(l2 + l3 * theta3.cos());
-                let m = Rotation3::from_axis_angle(&Vector3::x_axis(), -(theta2 + theta3))
-                    * rz1_inv
-                    * r
-                    * r0t;
-                let mut th = [theta1, theta2, theta3, 0.0, 0.0, 0.0];
-                match self.kind {
-                    RobotKind::Climbot5D => {
-                        // m = Rx(θ4)·Rz(θ5): θ4 from the image of z, θ5 from the rest.
-                        let mz = m * Vector3::z();
-                        th[3] = (-mz.y).atan2(mz.z);
-                        let rz = Rotation3::from_axis_angle(&Vector3::x_axis(), -th[3]) * m;
-                        th[4] = rz[(1, 0)].atan2(rz[(0, 0)]);
-                        accept(&th[..5]);
-                    }
-                    RobotKind::Climbot6D => {
-                        // m = Rz(a)·Rx(b)·Rz(c), the Z–X–Z spherical wrist.
-                        let cb = m[(2, 2)].clamp(-1.0, 1.0);
-                        let sb = (1.0 - cb * cb).sqrt();
-                        if sb < 1e-12 {
-                            // Wrist singular (i2 ∥ i3): only a + c is defined; take a = 0.
-                            th[3] = 0.0;
-                            th[4] = if cb > 0.0 { 0.0 } else { std::f64::consts::PI };
-                            th[5] = if cb > 0.0 {
-                                m[(1, 0)].atan2(m[(0, 0)])
-                            } else {
-                                (-m[(1, 0)]).atan2(m[(0, 0)])
-                            };
-                            accept(&th);
+        let c3 = c3.clamp(-1.0, 1.0);
+        for elbow in [1.0, -1.0] {
+            let theta3 = elbow * c3.acos();
+            let theta2 = u.atan2(v) - (l3 * theta3.sin()).atan2(l2 + l3 * theta3.cos());
+            let m = Rotation3::from_axis_angle(&Vector3::x_axis(), -(theta2 + theta3))
+                * rz1_inv
+                * r
+                * r0t;
+            let mut th = [theta1, theta2, theta3, 0.0, 0.0, 0.0];
+            match self.kind {
+                RobotKind::Climbot5D => {
+                    // m = Rx(θ4)·Rz(θ5): θ4 from the image of z, θ5 from the rest.
+                    let mz = m * Vector3::z();
+                    th[3] = (-mz.y).atan2(mz.z);
+                    let rz = Rotation3::from_axis_angle(&Vector3::x_axis(), -th[3]) * m;
+                    th[4] = rz[(1, 0)].atan2(rz[(0, 0)]);
+                    accept(&th[..5]);
+                }
+                RobotKind::Climbot6D => {
+                    // m = Rz(a)·Rx(b)·Rz(c), the Z–X–Z spherical wrist.
+                    let cb = m[(2, 2)].clamp(-1.0, 1.0);
+                    let sb = (1.0 - cb * cb).sqrt();
+                    if sb < 1e-12 {
+                        // Wrist singular (i2 ∥ i3): only a + c is defined; take a = 0.
+                        th[3] = 0.0;
+                        th[4] = if cb > 0.0 { 0.0 } else { std::f64::consts::PI };
+                        th[5] = if cb > 0.0 {
+                            m[(1, 0)].atan2(m[(0, 0)])
                         } else {
-                            for ws in [1.0, -1.0] {
-                                let s = ws * sb;
-                                th[3] = (m[(0, 2)] / s).atan2(-m[(1, 2)] / s);
-                                th[4] = s.atan2(cb);
-                                th[5] = (m[(2, 0)] / s).atan2(m[(2, 1)] / s);
-                                accept(&th);
-                            }
+                            (-m[(1, 0)]).atan2(m[(0, 0)])
+                        };
+                        accept(&th);
+                    } else {
+                        for ws in [1.0, -1.0] {
+                            let s = ws * sb;
+                            th[3] = (m[(0, 2)] / s).atan2(-m[(1, 2)] / s);
+                            th[4] = s.atan2(cb);
+                            th[5] = (m[(2, 0)] / s).atan2(m[(2, 1)] / s);
+                            accept(&th);
                         }
                     }
                 }
