@@ -245,8 +245,15 @@ fn theirs(
     }
 }
 
+/// The speed target of a single step, smoothing included (issue #6): median planning time
+/// at most this, at a success rate of at least `TARGET_SUCCESS`.
+const TARGET_MEDIAN_S: f64 = 0.5e-3;
+const TARGET_SUCCESS: f64 = 0.995;
+
 fn planner_json(name: &str, runs: &[Run], paper: &PaperRow) -> Value {
     let m = |f: fn(&Run) -> f64| median(runs, f);
+    let met = m(|r| r.time_s).is_some_and(|t| t <= TARGET_MEDIAN_S)
+        && success_rate(runs) >= TARGET_SUCCESS;
     json!({
         "planner": name,
         "runs": runs.len(),
@@ -271,6 +278,11 @@ fn planner_json(name: &str, runs: &[Run], paper: &PaperRow) -> Value {
             "iterations": paper.iterations,
             "tree_nodes": paper.tree_nodes,
             "path_length_m": paper.path_length_m,
+        },
+        "target": {
+            "median_planning_time_s": TARGET_MEDIAN_S,
+            "success_rate": TARGET_SUCCESS,
+            "met": met,
         },
         "median_over_paper": {
             "planning_time": ratio(m(|r| r.time_s), Some(paper.time_s)),
@@ -388,6 +400,18 @@ fn print_world(w: &Value) {
             fmt(r["tree_nodes"].as_f64(), 1.0, 2),
             "",
             fmt(r["path_length"].as_f64(), 1.0, 2),
+        );
+        let target = &p["target"];
+        println!(
+            "  {:<22} median ≤ {} ms at ≥ {} % success: {}",
+            "  target",
+            fmt(target["median_planning_time_s"].as_f64(), 1e3, 1),
+            fmt(target["success_rate"].as_f64(), 100.0, 1),
+            if target["met"].as_bool() == Some(true) {
+                "met"
+            } else {
+                "NOT met"
+            }
         );
         let t = &p["time_split_mean_s"];
         let ms = |k: &str| fmt(t[k].as_f64(), 1e3, 2);
