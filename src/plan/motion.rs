@@ -84,7 +84,14 @@ pub struct Motion<'a> {
     sweep_radii: [f64; MAX_DOF],
     shoulder: Point3<f64>,
     waypoints: Vec<[f64; MAX_DOF]>,
-    budgets: Vec<f64>,
+    /// Conservative advancement: clearances at the last check (A) and the next (B), and
+    /// each entry's allowed motion.
+    clear_a: Vec<f64>,
+    clear_b: Vec<f64>,
+    allow: Vec<f64>,
+    /// Scratch of `reach`, and each entry's motion along each polyline segment.
+    left: Vec<f64>,
+    seg_motion: Vec<f64>,
     /// Every joint segment a polyline check has proven free (exact endpoints, either order).
     proven: HashSet<SegmentKey, FixedState>,
     /// Measure IK and collision time (costs two clock reads per call).
@@ -126,7 +133,11 @@ impl<'a> Motion<'a> {
             stats: MotionStats::default(),
             base,
             waypoints: Vec::new(),
-            budgets: Vec::new(),
+            clear_a: Vec::new(),
+            clear_b: Vec::new(),
+            allow: Vec::new(),
+            left: Vec::new(),
+            seg_motion: Vec::new(),
             proven: HashSet::default(),
             timed: false,
         }
@@ -398,68 +409,162 @@ impl<'a> Motion<'a> {
                 return false;
             }
         }
-        // Conservative advancement with a budget per link (vs the poles) and per self pair:
-        // each may move c + m before the next check, at the rate its own joints give it.
+        // Conservative advancement with a budget per link (vs the poles) and per self pair.
+        // Two checked configurations A and B with clearances c_A, c_B (per entry k, from
+        // its own joints' rates) prove the stretch between them free (clearance ≥ 0
+        // throughout) when entry k moves at most c_A + c_B on it: at a point s along,
+        // clearance ≥ max(c_A − s, c_B − (L − s)) ≥ (c_A + c_B − L)/2. The next check is
+        // placed optimistically at c_A + m + (c_A − m)/2 (as if B were half as far beyond
+        // the margin as A), and where B turns out nearer an obstacle than that, at c_A + m,
+        // which is always enough (a free B has c_B ≥ m). Measured over the bench's first 10
+        // runs per paper world against c_A + m alone: 9 % fewer instructions per plan in
+        // joint space, 9 % (5D) and 13 % (6D) in task space; the bolder 2·c_A costs 3–10 %
+        // more (B is rarely as clear as A).
         let cap = 0.05; // beyond 5 cm the sphere bounds suffice (measured: fewer instructions than 0.1 or 0.25)
+        let margin = self.checker.margin;
         let first = self.waypoints[0];
-        if !self.refill_budgets(&first, cap) {
+        if !self.refill_clearances(&first, cap) {
             return false;
         }
-        let (mut seg, mut f) = (0usize, 0.0f64);
+        std::mem::swap(&mut self.clear_a, &mut self.clear_b);
+        self.measure_segments();
+        let mut at = (0usize, 0.0f64);
         loop {
-            // Walk along the polyline until some budget runs out.
-            loop {
-                let (a, b) = (self.waypoints[seg], self.waypoints[seg + 1]);
-                let rates = self.checker.rates();
-                let mut df = f64::INFINITY;
-                for (k, row) in rates.iter().enumerate() {
-                    let rate: f64 = (0..self.space.dof)
-                        .map(|j| (b[j] - a[j]).abs() * row[j])
-                        .sum();
-                    if rate > 0.0 {
-                        df = df.min(self.budgets[k] / rate);
-                    }
-                }
-                if f + df >= 1.0 {
-                    let used = 1.0 - f;
-                    for (k, row) in rates.iter().enumerate() {
-                        let rate: f64 = (0..self.space.dof)
-                            .map(|j| (b[j] - a[j]).abs() * row[j])
-                            .sum();
-                        self.budgets[k] -= used * rate;
-                    }
-                    seg += 1;
-                    f = 0.0;
-                    if seg + 1 == n {
-                        return true; // the end was checked first
-                    }
-                } else {
-                    f += df;
-                    break;
+            self.allow.clear();
+            self.allow
+                .extend(self.clear_a.iter().map(|c| c + margin + 0.5 * (c - margin)));
+            let optimistic = self.reach(at);
+            let b = optimistic.unwrap_or(self.end_point());
+            if optimistic.is_none() {
+                // The end was checked first: reaching it within c_A + m needs no check.
+                self.allow.clear();
+                self.allow.extend(self.clear_a.iter().map(|c| c + margin));
+                if self.reach(at).is_none() {
+                    return true;
                 }
             }
-            let (a, b) = (self.waypoints[seg], self.waypoints[seg + 1]);
-            let mut q = [0.0; MAX_DOF];
-            for j in 0..self.space.dof {
-                q[j] = a[j] + (b[j] - a[j]) * f;
-            }
-            if !self.refill_budgets(&q, cap) {
+            let qb = self.point_on(b);
+            if !self.refill_clearances(&qb, cap) {
                 return false;
+            }
+            if self.proves(at, b) {
+                if optimistic.is_none() {
+                    return true;
+                }
+                std::mem::swap(&mut self.clear_a, &mut self.clear_b);
+                at = b;
+                continue;
+            }
+            // B is nearer an obstacle than A: the safe stride c_A + m (never beyond B).
+            self.allow.clear();
+            self.allow.extend(self.clear_a.iter().map(|c| c + margin));
+            let Some(s) = self.reach(at) else {
+                return true; // the checked end is within the safe stride
+            };
+            let qs = self.point_on(s);
+            if !self.refill_clearances(&qs, cap) {
+                return false;
+            }
+            std::mem::swap(&mut self.clear_a, &mut self.clear_b);
+            at = s;
+        }
+    }
+
+    /// The polyline's end as a walk position.
+    fn end_point(&self) -> (usize, f64) {
+        (self.waypoints.len() - 2, 1.0)
+    }
+
+    /// The configuration at walk position `(segment, fraction)`.
+    fn point_on(&self, (seg, f): (usize, f64)) -> [f64; MAX_DOF] {
+        let (a, b) = (self.waypoints[seg], self.waypoints[seg + 1]);
+        if f >= 1.0 {
+            return b;
+        }
+        let mut q = [0.0; MAX_DOF];
+        for j in 0..self.space.dof {
+            q[j] = a[j] + (b[j] - a[j]) * f;
+        }
+        q
+    }
+
+    /// How far every entry moves along each whole segment of the polyline (its joints'
+    /// rates), into `seg_motion` (segment-major).
+    fn measure_segments(&mut self) {
+        let rates = self.checker.rates();
+        self.seg_motion.clear();
+        for w in self.waypoints.windows(2) {
+            for row in rates {
+                self.seg_motion.push(
+                    (0..self.space.dof)
+                        .map(|j| (w[1][j] - w[0][j]).abs() * row[j])
+                        .sum(),
+                );
             }
         }
     }
 
-    /// Checks `q` and sets every budget to its clearance plus the margin; false on collision.
-    fn refill_budgets(&mut self, q: &[f64; MAX_DOF], cap: f64) -> bool {
+    /// Entry `k`'s motion along the whole of segment `seg`.
+    fn segment_motion(&self, seg: usize, k: usize) -> f64 {
+        self.seg_motion[seg * self.clear_a.len() + k]
+    }
+
+    /// Walking from `at`, the first position where some entry `k` has moved `allow[k]`, or
+    /// `None` when the end comes first.
+    fn reach(&mut self, (mut seg, mut f): (usize, f64)) -> Option<(usize, f64)> {
+        let n_seg = self.waypoints.len() - 1;
+        let mut left = std::mem::take(&mut self.left);
+        left.clear();
+        left.extend_from_slice(&self.allow);
+        let found = loop {
+            let mut df = f64::INFINITY;
+            for (k, l) in left.iter().enumerate() {
+                let m = self.segment_motion(seg, k);
+                if m > 0.0 {
+                    df = df.min(l / m);
+                }
+            }
+            if f + df < 1.0 {
+                break Some((seg, f + df));
+            }
+            for (k, l) in left.iter_mut().enumerate() {
+                *l -= (1.0 - f) * self.segment_motion(seg, k);
+            }
+            seg += 1;
+            f = 0.0;
+            if seg == n_seg {
+                break None;
+            }
+        };
+        self.left = left;
+        found
+    }
+
+    /// Whether every entry moves at most `clear_a + clear_b` between walk positions `a` ≤ `b`.
+    fn proves(&self, (sa, fa): (usize, f64), (sb, fb): (usize, f64)) -> bool {
+        (0..self.clear_a.len()).all(|k| {
+            let moved: f64 = if sa == sb {
+                (fb - fa) * self.segment_motion(sa, k)
+            } else {
+                (1.0 - fa) * self.segment_motion(sa, k)
+                    + (sa + 1..sb).map(|s| self.segment_motion(s, k)).sum::<f64>()
+                    + fb * self.segment_motion(sb, k)
+            };
+            moved <= self.clear_a[k] + self.clear_b[k]
+        })
+    }
+
+    /// Checks `q` and puts its clearances (capped at `cap`) into `clear_b`; false on
+    /// collision.
+    fn refill_clearances(&mut self, q: &[f64; MAX_DOF], cap: f64) -> bool {
         let t0 = self.timed.then(Instant::now);
-        let margin = self.checker.margin;
         let free = match self
             .checker
             .clearances(self.robot, &q[..self.space.dof], cap)
         {
             Some(c) => {
-                self.budgets.clear();
-                self.budgets.extend(c.iter().map(|v| v + margin));
+                self.clear_b.clear();
+                self.clear_b.extend_from_slice(c);
                 true
             }
             None => false,
