@@ -88,6 +88,7 @@ pub struct Motion<'a> {
     /// each entry's allowed motion.
     clear_a: Vec<f64>,
     clear_b: Vec<f64>,
+    clear_end: Vec<f64>,
     allow: Vec<f64>,
     /// Scratch of `reach`, and each entry's motion along each polyline segment.
     left: Vec<f64>,
@@ -135,6 +136,7 @@ impl<'a> Motion<'a> {
             waypoints: Vec::new(),
             clear_a: Vec::new(),
             clear_b: Vec::new(),
+            clear_end: Vec::new(),
             allow: Vec::new(),
             left: Vec::new(),
             seg_motion: Vec::new(),
@@ -399,10 +401,13 @@ impl<'a> Motion<'a> {
             .map(|i| self.sweep_bound(&self.waypoints[i - 1], &self.waypoints[i]))
             .collect();
         let total: f64 = seg_sweep.iter().sum();
+        // The end first, with its clearances kept for the last stride.
+        let cap = 0.05; // beyond 5 cm the sphere bounds suffice (measured: fewer instructions than 0.1 or 0.25)
         let last = self.waypoints[n - 1];
-        if !self.collision_free(&last[..self.space.dof]) {
+        if !self.refill_clearances(&last, cap) {
             return false;
         }
+        std::mem::swap(&mut self.clear_end, &mut self.clear_b);
         if total > self.cfg.sweep {
             let mid = self.point_at(&seg_sweep, 0.5 * total);
             if !self.collision_free(&mid[..self.space.dof]) {
@@ -420,7 +425,6 @@ impl<'a> Motion<'a> {
         // runs per paper world against c_A + m alone: 9 % fewer instructions per plan in
         // joint space, 9 % (5D) and 13 % (6D) in task space; the bolder 2·c_A costs 3–10 %
         // more (B is rarely as clear as A).
-        let cap = 0.05; // beyond 5 cm the sphere bounds suffice (measured: fewer instructions than 0.1 or 0.25)
         let margin = self.checker.margin;
         let first = self.waypoints[0];
         if !self.refill_clearances(&first, cap) {
@@ -443,8 +447,9 @@ impl<'a> Motion<'a> {
                     return true;
                 }
             }
-            let qb = self.point_on(b);
-            if !self.refill_clearances(&qb, cap) {
+            if optimistic.is_none() {
+                self.clear_b.clone_from(&self.clear_end);
+            } else if !self.refill_clearances(&self.point_on(b), cap) {
                 return false;
             }
             if self.proves(at, b) {
