@@ -387,11 +387,9 @@ impl<'a> Motion<'a> {
 
     /// Checks the joint polyline in `self.waypoints` (its first point is known valid):
     /// the end and the middle first (where collisions are likely), then conservative
-    /// advancement from the start. For every link (against the poles) and every self pair,
-    /// a check with clearance c ≥ margin m lets the next check be where that link (pair) has
-    /// moved c + m, bounded by its own joints' radii (`Checker::rates`): if the next check is
-    /// free too (clearance ≥ m), every point between has clearance ≥ (c + m − (c + m))/2 = 0.
-    /// In open space steps are long; near obstacles they shrink to 2m of motion.
+    /// advancement from the start, per link (against the poles) and per self pair, with
+    /// motion bounded by its own joints' radii (`Checker::rates`); see the proof inside. In
+    /// open space strides are long; near obstacles they shrink to 2m of motion.
     fn advance_along_polyline(&mut self) -> bool {
         let n = self.waypoints.len();
         if n < 2 {
