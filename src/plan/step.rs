@@ -139,7 +139,8 @@ pub struct StepPlan {
     pub step: PlanStep,
     pub rrt: BiRrtStats,
     pub motion: MotionStats,
-    /// Swing-gripper path lengths (m) of the Bi-RRT path, the shortcut and the smoothed one.
+    /// Swing-gripper path lengths (m) of the Bi-RRT path, the shortcut and the smoothed one,
+    /// by the executed arc (`Motion::tip_arc`), not the chords between waypoints.
     pub raw_length_m: f64,
     pub shortcut_length_m: f64,
     pub smoothed_length_m: f64,
