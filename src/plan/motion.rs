@@ -423,7 +423,6 @@ impl<'a> Motion<'a> {
         // runs per paper world against c_A + m alone: 9 % fewer instructions per plan in
         // joint space, 9 % (5D) and 13 % (6D) in task space; the bolder 2·c_A costs 3–10 %
         // more (B is rarely as clear as A).
-        let margin = self.checker.margin;
         let first = self.waypoints[0];
         if !self.refill_clearances(&first, cap) {
             return false;
@@ -432,24 +431,25 @@ impl<'a> Motion<'a> {
         self.measure_segments();
         let mut at = (0usize, 0.0f64);
         loop {
-            self.allow.clear();
-            self.allow
-                .extend(self.clear_a.iter().map(|c| c + margin + 0.5 * (c - margin)));
-            let optimistic = self.reach(at);
-            let b = optimistic.unwrap_or(self.end_point());
-            if optimistic.is_none() {
-                // The end was checked first: reaching it within c_A + m needs no check.
-                self.allow.clear();
-                self.allow.extend(self.clear_a.iter().map(|c| c + margin));
-                if self.reach(at).is_none() {
-                    return true;
+            let optimistic = self.reach_with(at, 0.5);
+            let mut safe = None;
+            let b = match optimistic {
+                Some(b) => {
+                    if !self.refill_clearances(&self.point_on(b), cap) {
+                        return false;
+                    }
+                    b
                 }
-            }
-            if optimistic.is_none() {
-                self.clear_b.clone_from(&self.clear_end);
-            } else if !self.refill_clearances(&self.point_on(b), cap) {
-                return false;
-            }
+                None => {
+                    // The end was checked first: reaching it within c_A + m needs no check.
+                    match self.reach_with(at, 0.0) {
+                        None => return true,
+                        s => safe = s,
+                    }
+                    self.clear_b.clone_from(&self.clear_end);
+                    self.end_point()
+                }
+            };
             if self.proves(at, b) {
                 if optimistic.is_none() {
                     return true;
@@ -459,18 +459,28 @@ impl<'a> Motion<'a> {
                 continue;
             }
             // B is nearer an obstacle than A: the safe stride c_A + m (never beyond B).
-            self.allow.clear();
-            self.allow.extend(self.clear_a.iter().map(|c| c + margin));
-            let Some(s) = self.reach(at) else {
+            let Some(s) = safe.or_else(|| self.reach_with(at, 0.0)) else {
                 return true; // the checked end is within the safe stride
             };
-            let qs = self.point_on(s);
-            if !self.refill_clearances(&qs, cap) {
+            if !self.refill_clearances(&self.point_on(s), cap) {
                 return false;
             }
             std::mem::swap(&mut self.clear_a, &mut self.clear_b);
             at = s;
         }
+    }
+
+    /// [`Self::reach`] with every entry allowed c_A + m + boldness·(c_A − m) of motion
+    /// (boldness 0: the stride a free next check always proves).
+    fn reach_with(&mut self, at: (usize, f64), boldness: f64) -> Option<(usize, f64)> {
+        let margin = self.checker.margin;
+        self.allow.clear();
+        self.allow.extend(
+            self.clear_a
+                .iter()
+                .map(|c| c + margin + boldness * (c - margin)),
+        );
+        self.reach(at)
     }
 
     /// The polyline's end as a walk position.
@@ -509,7 +519,7 @@ impl<'a> Motion<'a> {
 
     /// Entry `k`'s motion along the whole of segment `seg`.
     fn segment_motion(&self, seg: usize, k: usize) -> f64 {
-        self.seg_motion[seg * self.clear_a.len() + k]
+        self.seg_motion[seg * self.checker.rates().len() + k]
     }
 
     /// Walking from `at`, the first position where some entry `k` has moved `allow[k]`, or

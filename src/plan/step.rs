@@ -449,7 +449,7 @@ pub fn plan_step<R: Rng>(
     // The swing gripper's path at the samples: the tips of the dense path, less the repeated
     // waypoints that timed_samples merged.
     let path_world: Vec<Vector3<f64>> = (0..dense.path.len())
-        .filter(|&i| i == 0 || dense.path[i] != dense.path[i - 1])
+        .filter(|&i| !timing::is_repeat(&dense.path, i))
         .map(|i| (base_frame * nalgebra::Point3::from(dense.tips[i])).coords)
         .collect();
     debug_assert_eq!(path_world.len(), samples.len());

@@ -364,17 +364,22 @@ pub fn timed_samples(
         if !t.is_finite() {
             return Err(TimingError::BadTime(i));
         }
-        if let Some((last_t, last_q)) = out.last() {
-            if last_q == q {
-                continue;
-            }
-            if t - t0 <= *last_t {
-                return Err(TimingError::BadTime(i));
-            }
+        if is_repeat(path, i) {
+            continue;
+        }
+        if let Some((last_t, _)) = out.last()
+            && t - t0 <= *last_t
+        {
+            return Err(TimingError::BadTime(i));
         }
         out.push((t - t0, q.clone()));
     }
     Ok(out)
+}
+
+/// Whether waypoint `i` repeats its predecessor (merged into it by [`timed_samples`]).
+pub fn is_repeat(path: &[Vec<f64>], i: usize) -> bool {
+    i > 0 && path[i] == path[i - 1]
 }
 
 /// Deepest bisection of a sub-interval before the tip is declared discontinuous.

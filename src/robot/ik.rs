@@ -79,6 +79,13 @@ struct Screw {
     sign: f64,
 }
 
+/// What every shoulder branch of one target shares (see `IkModel::prepare`).
+struct Prepared {
+    r: Rotation3<f64>,
+    w: Vector3<f64>,
+    theta1: f64,
+}
+
 #[derive(Clone, Debug)]
 pub struct IkModel {
     pub kind: RobotKind,
@@ -245,7 +252,8 @@ impl IkModel {
         near: &[f64],
     ) -> Option<[f64; MAX_DOF]> {
         let dof = self.screws.len();
-        let theta1 = self.shoulder_angle(target)?;
+        let prep = self.prepare(target)?;
+        let theta1 = prep.theta1;
         let first = &self.screws[0];
         // Each branch's distance in the first joint (its solutions share it, to the clamp).
         let d1 = |b: usize| (wrap(first.sign * (theta1 + b as f64 * PI)) - near[first.joint]).abs();
@@ -255,7 +263,7 @@ impl IkModel {
         let mut n = 0;
         let collect = |branch: usize, cands: &mut [(f64, usize, [f64; MAX_DOF])], n: &mut usize| {
             let mut k = 0;
-            self.branch_candidates(target, theta1, branch, joints, |q| {
+            self.branch_candidates(&prep, branch, joints, |q| {
                 if *n < MAX_SOLUTIONS {
                     let d = (0..dof).map(|j| (q[j] - near[j]).abs()).fold(0.0, f64::max);
                     cands[*n] = (d, branch * MAX_SOLUTIONS + k, [0.0; MAX_DOF]);
@@ -282,10 +290,10 @@ impl IkModel {
         nearest_verified(&mut cands[..n]).map(|(_, q)| q)
     }
 
-    /// The base rotation θ1 of the first shoulder branch (the second is θ1 + π): the arm
-    /// plane (y–z at zero) must contain the wrist point W (and, 5D, the tip). `None` for a
-    /// non-finite target.
-    fn shoulder_angle(&self, target: &Isometry3<f64>) -> Option<f64> {
+    /// The target's rotation matrix, its wrist point W and the base rotation θ1 of the first
+    /// shoulder branch (the second is θ1 + π): the arm plane (y–z at zero) must contain W
+    /// (and, 5D, the tip). `None` for a non-finite target.
+    fn prepare(&self, target: &Isometry3<f64>) -> Option<Prepared> {
         let r = target.rotation.to_rotation_matrix();
         let p = target.translation.vector;
         if !p.iter().all(|v| v.is_finite()) || !r.matrix().iter().all(|v| v.is_finite()) {
@@ -293,7 +301,7 @@ impl IkModel {
         }
         let w = p + r * self.wrist_dir_tip * self.dims.l4;
         let radial = (w.x * w.x + w.y * w.y).sqrt();
-        Some(if radial > 1e-12 {
+        let theta1 = if radial > 1e-12 {
             (-w.x).atan2(w.y)
         } else {
             let d = p - w;
@@ -302,7 +310,8 @@ impl IkModel {
             } else {
                 0.0
             }
-        })
+        };
+        Some(Prepared { r, w, theta1 })
     }
 
     /// Calls `f` with every analytic solution within the joint limits, in branch order, not
@@ -313,9 +322,9 @@ impl IkModel {
         joints: &[JointInfo],
         mut f: impl FnMut(&[f64]),
     ) {
-        if let Some(theta1) = self.shoulder_angle(target) {
+        if let Some(prep) = self.prepare(target) {
             for branch in 0..2 {
-                self.branch_candidates(target, theta1, branch, joints, &mut f);
+                self.branch_candidates(&prep, branch, joints, &mut f);
             }
         }
     }
@@ -324,8 +333,7 @@ impl IkModel {
     /// planar two-link elbow's two solutions, then the wrist.
     fn branch_candidates(
         &self,
-        target: &Isometry3<f64>,
-        theta1_0: f64,
+        &Prepared { r, w, theta1 }: &Prepared,
         branch: usize,
         joints: &[JointInfo],
         mut f: impl FnMut(&[f64]),
@@ -335,8 +343,7 @@ impl IkModel {
                 f(&q[..self.screws.len()]);
             }
         };
-        let r = target.rotation.to_rotation_matrix();
-        let w = target.translation.vector + r * self.wrist_dir_tip * self.dims.l4;
+        let theta1_0 = theta1;
         let (l2, l3) = (self.dims.l2, self.dims.l3);
         let r0t = self.tip0.rotation.to_rotation_matrix().inverse();
         let theta1 = theta1_0 + branch as f64 * PI;
