@@ -84,6 +84,8 @@ pub struct Motion<'a> {
     sweep_radii: [f64; MAX_DOF],
     shoulder: Point3<f64>,
     waypoints: Vec<[f64; MAX_DOF]>,
+    /// Scratch of `polyline_free`: a straight edge's two ends.
+    line: Vec<[f64; MAX_DOF]>,
     /// Conservative advancement: clearances at the last check (A) and the next (B), and
     /// each entry's allowed motion.
     clear_a: Vec<f64>,
@@ -134,6 +136,7 @@ impl<'a> Motion<'a> {
             stats: MotionStats::default(),
             base,
             waypoints: Vec::new(),
+            line: Vec::new(),
             clear_a: Vec::new(),
             clear_b: Vec::new(),
             clear_end: Vec::new(),
@@ -338,7 +341,8 @@ impl<'a> Motion<'a> {
             self.stats.joint_fallbacks += 1;
             prev = st;
         }
-        if !self.polyline_free() {
+        // A joint-space edge is one straight segment, whatever its waypoints (lerps of it).
+        if !self.polyline_free(matches!(to, Target::Joints(_))) {
             self.stats.edges_colliding += 1;
             return None;
         }
@@ -374,9 +378,23 @@ impl<'a> Motion<'a> {
         self.refine(from, to, mid, s1, &m, depth + 1)
     }
 
-    /// [`Self::advance_along_polyline`], remembering the segments it proves free.
-    fn polyline_free(&mut self) -> bool {
-        if !self.advance_along_polyline() {
+    /// [`Self::advance_along_polyline`], remembering the segments it proves free. With
+    /// `straight`, the waypoints lie on the segment from the first to the last (to rounding),
+    /// and that one segment is advanced along: one walk step instead of one per waypoint.
+    fn polyline_free(&mut self, straight: bool) -> bool {
+        let free = if straight && self.waypoints.len() > 2 {
+            let mut line = std::mem::take(&mut self.line);
+            line.clear();
+            line.extend([self.waypoints[0], self.waypoints[self.waypoints.len() - 1]]);
+            std::mem::swap(&mut self.waypoints, &mut line);
+            let free = self.advance_along_polyline();
+            std::mem::swap(&mut self.waypoints, &mut line);
+            self.line = line;
+            free
+        } else {
+            self.advance_along_polyline()
+        };
+        if !free {
             return false;
         }
         for w in self.waypoints.windows(2) {
@@ -637,7 +655,7 @@ impl<'a> Motion<'a> {
         }
         self.waypoints.clear();
         self.waypoints.extend_from_slice(path);
-        path.len() < 2 || self.polyline_free()
+        path.len() < 2 || self.polyline_free(false)
     }
 }
 
