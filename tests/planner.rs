@@ -235,26 +235,33 @@ fn same_seed_gives_the_same_plan_bit_for_bit() {
     assert_eq!(a.step.samples, b.step.samples);
 }
 
-/// A retreat the robot cannot make (2 m along the gripper axis, beyond its reach) fails the
-/// step as a blocked retreat, after every branch at the initial foothold was tried.
+/// A straight retreat the arm cannot make (2 m) falls back to a shorter one, down to none
+/// (the search starts at the foothold), and says which it used; the default one is used
+/// whole where it is free.
 #[test]
-fn an_impossible_retreat_is_reported_as_blocked() {
+fn a_blocked_retreat_falls_back_to_a_shorter_one() {
     let (w, r) = load("paper-5d");
     let req = &requests(&w)[0];
+    let p = plan_step(
+        &r,
+        &w,
+        req,
+        &PlanOptions::default(),
+        &mut ChaCha8Rng::seed_from_u64(1),
+    )
+    .unwrap();
+    assert_eq!((p.retreat_m, p.approach_m), (0.08, 0.08));
     let opts = PlanOptions {
         retreat_dz: 2.0,
         ..PlanOptions::default()
     };
-    let err = plan_step(&r, &w, req, &opts, &mut ChaCha8Rng::seed_from_u64(1)).unwrap_err();
-    assert!(
-        matches!(
-            err,
-            trussclimb::plan::PlanError::RetreatBlocked {
-                what: "retreat",
-                ..
-            }
-        ),
-        "{err}"
+    let p = plan_step(&r, &w, req, &opts, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    for used in [p.retreat_m, p.approach_m] {
+        assert!([1.0, 0.5, 0.0].contains(&used), "{used}");
+    }
+    assert_eq!(
+        p.retreat_m, 0.0,
+        "no straight 0.5 m retreat is in reach here"
     );
 }
 

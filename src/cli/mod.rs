@@ -49,7 +49,6 @@ pub enum Command {
     Check {
         /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: paper-5d]
         world: Option<String>,
-        /// Print one JSON document on stdout.
         /// Print one JSON document on stdout instead of the human report.
         #[arg(long)]
         json: bool,

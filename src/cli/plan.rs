@@ -119,7 +119,19 @@ pub fn plan_all(
                 .and_then(|p| p.step.samples.last())
                 .map(|s| s.q.clone());
         }
-        out.push(plan_step(robot, world, &r, opts, &mut step_rng(seed, k))?);
+        let p = plan_step(robot, world, &r, opts, &mut step_rng(seed, k))?;
+        let requested = opts.retreat_dx.hypot(opts.retreat_dz);
+        for (what, used) in [("retreat", p.retreat_m), ("approach", p.approach_m)] {
+            if used < requested {
+                eprintln!(
+                    "warning: step {}: the {:.0} mm straight {what} is blocked; {:.0} mm used",
+                    r.id,
+                    requested * 1e3,
+                    used * 1e3
+                );
+            }
+        }
+        out.push(p);
     }
     Ok(out)
 }
@@ -155,6 +167,8 @@ pub fn summary_json(p: &StepPlan, gait: &str) -> serde_json::Value {
         "raw_length_m": p.raw_length_m,
         "shortcut_length_m": p.shortcut_length_m,
         "smoothed_length_m": p.smoothed_length_m,
+        "retreat_m": p.retreat_m,
+        "approach_m": p.approach_m,
         "motion": p.motion,
     })
 }

@@ -108,10 +108,6 @@ pub enum PlanError {
         hit: String,
     },
     #[error(
-        "step \"{step}\": the straight {what} of the gripper along its axis is blocked for every IK solution"
-    )]
-    RetreatBlocked { step: String, what: &'static str },
-    #[error(
         "step \"{step}\": no path found ({reason} after {iterations} iterations, {nodes} tree nodes; \
          task-space interpolation failed {unreachable}× unreachable, {branch_jumps}× IK branch jump; \
          {colliding} edges colliding)"
@@ -145,6 +141,10 @@ pub struct StepPlan {
     pub shortcut_length_m: f64,
     pub smoothed_length_m: f64,
     pub smoothing_time_s: f64,
+    /// Lengths (m) of the straight retreat and approach used: the requested one, or a
+    /// shorter one where it was blocked (`OFFSET_FRACTIONS`).
+    pub retreat_m: f64,
+    pub approach_m: f64,
     /// World positions of the swing gripper along the executed plan.
     pub path_world: Vec<Vector3<f64>>,
     /// World positions of the start and goal trees' edges (swing gripper, parent → child).
@@ -179,22 +179,39 @@ fn hit_text(robot: &Robot, world: &World, hit: &Option<Hit>) -> String {
     }
 }
 
-/// The straight pre/post-process segment from the foothold state to its offset pose
-/// (eq. 5–7), validated like any edge. Returns the offset state and the waypoints.
-fn offset_segment(motion: &mut Motion<'_>, at: &State, offset: &Isometry3<f64>) -> Option<Offset> {
-    let frame = Isometry3::from_parts(Translation3::from(at.p), at.rot) * offset;
-    let t = Target::Pose {
-        p: frame.translation.vector,
-        n: nalgebra::Unit::new_unchecked(frame.rotation * Vector3::x()),
-        rot: Some(frame.rotation),
-    };
-    let mut w = vec![at.q];
-    let end = motion.edge(at, &t, &mut w)?;
-    Some((end, w))
+/// The offset pose (eq. 5–6) of `at` by `fraction` of `offset`.
+fn offset_target(at: &State, offset: &Isometry3<f64>, fraction: f64) -> Isometry3<f64> {
+    let d = offset.translation.vector * fraction;
+    Isometry3::from_parts(Translation3::from(at.p), at.rot) * Translation3::from(d)
 }
 
-/// A retreat or approach: the offset state and the waypoints from the foothold to it.
-type Offset = (State, Vec<[f64; MAX_DOF]>);
+/// The straight pre/post-process segment from the foothold state to its offset pose
+/// (eq. 5–7), validated like any edge, at the longest of `OFFSET_FRACTIONS` that is free.
+fn offset_segment(motion: &mut Motion<'_>, at: &State, offset: &Isometry3<f64>) -> Option<Offset> {
+    OFFSET_FRACTIONS.iter().find_map(|&f| {
+        let frame = offset_target(at, offset, f);
+        let t = Target::Pose {
+            p: frame.translation.vector,
+            n: nalgebra::Unit::new_unchecked(frame.rotation * Vector3::x()),
+            rot: Some(frame.rotation),
+        };
+        let mut w = vec![at.q];
+        let end = motion.edge(at, &t, &mut w)?;
+        Some((end, w, offset.translation.vector.norm() * f))
+    })
+}
+
+/// A retreat or approach: the offset state, the waypoints from the foothold to it, and its
+/// length (m).
+type Offset = (State, Vec<[f64; MAX_DOF]>, f64);
+
+/// Fractions of the requested retreat/approach tried in turn. Where the full straight offset
+/// is blocked (a folded arm, the workspace's edge, or a pole within Δz of the gripper), a
+/// shorter one still guides the gripper off its pole, and at 0 the Bi-RRT starts at the
+/// foothold itself (no pre-process). Everything after the offset is checked like any
+/// motion, the swing gripper against its own pole included, so a shorter offset is no less
+/// safe; it only gives the search less of a head start (the paper's reason for eq. 5–7).
+const OFFSET_FRACTIONS: [f64; 4] = [1.0, 0.5, 0.25, 0.0];
 
 /// The retreat (end 0) and approach (end 1) of every collision-free branch at the two
 /// footholds, each planned when a branch pair first needs it (`None`: not yet planned).
@@ -218,10 +235,18 @@ impl Offsets {
             .as_ref()
     }
 
+    /// The length of a branch's offset already planned free by [`Self::get`].
+    fn length(&self, k: usize, i: usize) -> f64 {
+        match &self.segments[k][i] {
+            Some(Some((_, _, l))) => *l,
+            _ => unreachable!("a branch pair is planned only after both of its offsets"),
+        }
+    }
+
     /// The waypoints of a branch already planned free by [`Self::get`].
     fn waypoints(&self, k: usize, i: usize) -> &[[f64; MAX_DOF]] {
         match &self.segments[k][i] {
-            Some(Some((_, w))) => w,
+            Some(Some((_, w, _))) => w,
             _ => unreachable!("a branch pair is planned only after both of its offsets"),
         }
     }
@@ -368,18 +393,6 @@ pub fn plan_step<R: Rng>(
             }
         }
     }
-    if found.is_none() {
-        // Every branch of an end blocked: say which (all of its offsets are known by now,
-        // since every pair was tried or skipped).
-        for (k, what) in [(0, "retreat"), (1, "approach")] {
-            if (0..free[k].len()).all(|i| offsets.get(&mut motion, &free, k, i).is_none()) {
-                return Err(PlanError::RetreatBlocked {
-                    step: req.id.clone(),
-                    what,
-                });
-            }
-        }
-    }
     let Some((i, j, result)) = found else {
         let reason = match failure {
             BiRrtFailure::NodeLimit => "node limit reached",
@@ -496,6 +509,8 @@ pub fn plan_step<R: Rng>(
         shortcut_length_m,
         smoothed_length_m,
         smoothing_time_s,
+        retreat_m: offsets.length(0, i),
+        approach_m: offsets.length(1, j),
         path_world,
         tree_edges_world,
     })

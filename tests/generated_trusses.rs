@@ -1,0 +1,228 @@
+//! Generated trusses, run as a user runs them: random worlds written as TOML, filtered by
+//! `trussclimb check`, then planned and simulated by `trussclimb verify --json`.
+//!
+//! Each world is built around one random step: a base pole through a random grasp frame,
+//! a `from` and a `to` pole through the swinging gripper's grasp frames at two random
+//! configurations (so both footholds are reachable), and random obstacle poles (cylinders
+//! and rolled square beams) placed across the space between the two footholds. Nothing is
+//! tuned to the shipped worlds. A world whose footholds `check` finds colliding is redrawn.
+//!
+//! What must hold: no command panics or mis-reports bad input; every verified plan passes
+//! physics (zero contacts, zero UNSAFE planner/physics disagreements, target reached); and
+//! the planner finds a plan for nearly every feasible step.
+
+use std::path::Path;
+use std::process::Command;
+
+use nalgebra::{Isometry3, Point3, Rotation3, Unit, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use trussclimb::robot::Robot;
+use trussclimb::world::{Gripper, grasp_rotation};
+
+/// Worlds per robot and base gripper in CI (`GENERATED_TRUSSES` overrides it).
+const WORLDS: usize = 8;
+
+fn unit(rng: &mut ChaCha8Rng) -> Unit<Vector3<f64>> {
+    loop {
+        let v = Vector3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        );
+        if (0.1..1.0).contains(&v.norm()) {
+            return Unit::new_normalize(v);
+        }
+    }
+}
+
+/// γ with `grasp_rotation(x axis of r, γ)` = r (eq. 3): the rest of r about its x axis.
+fn gamma_of(r: &Rotation3<f64>) -> f64 {
+    let n = Unit::new_normalize(r * Vector3::x());
+    let rest = grasp_rotation(&n, 0.0).inverse() * r;
+    let m = rest.matrix();
+    m[(2, 1)].atan2(m[(1, 1)])
+}
+
+fn v3(p: &Vector3<f64>) -> String {
+    format!("[{:.12}, {:.12}, {:.12}]", p.x, p.y, p.z)
+}
+
+/// A 1.6 m cylinder centred on the grasp frame's origin along its x axis, and the foothold
+/// on it (t = 0.8).
+fn foothold_pole(out: &mut String, id: &str, frame: &Isometry3<f64>) {
+    let n = frame.rotation * Vector3::x();
+    let p0 = frame.translation.vector - n * 0.8;
+    out.push_str(&format!(
+        "[[poles]]\nid = \"{id}\"\nshape = \"cylinder\"\np0 = {}\ndir = {}\nlength = 1.6\nsize = 0.06\n\n",
+        v3(&p0),
+        v3(&n)
+    ));
+}
+
+fn foothold(out: &mut String, id: &str, pole: &str, frame: &Isometry3<f64>) {
+    out.push_str(&format!(
+        "[[footholds]]\nid = \"{id}\"\npole = \"{pole}\"\nt = 0.8\ngamma_deg = {:.12}\n\n",
+        gamma_of(&frame.rotation.to_rotation_matrix()).to_degrees()
+    ));
+}
+
+fn random_q(robot: &Robot, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    robot
+        .joints
+        .iter()
+        .map(|j| rng.gen_range(j.lower.max(-3.0)..j.upper.min(3.0)))
+        .collect()
+}
+
+/// One random world with one step `S` (TOML text).
+fn world_text(robot_name: &str, robot: &Robot, base: Gripper, rng: &mut ChaCha8Rng) -> String {
+    let n_b = unit(rng);
+    let p_b = Point3::new(
+        rng.gen_range(-2.0..2.0),
+        rng.gen_range(-2.0..2.0),
+        rng.gen_range(0.0..2.0),
+    );
+    let base_frame = trussclimb::world::grasp_frame(&p_b, &n_b, rng.gen_range(-3.1..3.1));
+    let from = base_frame * robot.swing_pose(base, &random_q(robot, rng));
+    let to = base_frame * robot.swing_pose(base, &random_q(robot, rng));
+    let mut out = format!("name = \"generated\"\nrobot = \"{}\"\n\n", robot_name);
+    foothold_pole(&mut out, "BASE", &base_frame);
+    foothold_pole(&mut out, "FROM", &from);
+    foothold_pole(&mut out, "TO", &to);
+    // Obstacles across the region the swing gripper sweeps: through a point between the two
+    // footholds (pulled towards the base), in a random direction.
+    for k in 0..rng.gen_range(1..=4) {
+        let s: f64 = rng.gen_range(0.2..0.8);
+        let mid = from.translation.vector * s + to.translation.vector * (1.0 - s);
+        let toward_base = base_frame.translation.vector - mid;
+        let c = mid + toward_base * rng.gen_range(0.0..0.5) + unit(rng).into_inner() * 0.1;
+        let dir = unit(rng);
+        let length: f64 = rng.gen_range(0.8..2.5);
+        let p0 = c - dir.into_inner() * (length / 2.0);
+        if rng.gen_bool(0.5) {
+            out.push_str(&format!(
+                "[[poles]]\nid = \"O{k}\"\nshape = \"cylinder\"\np0 = {}\ndir = {}\nlength = {length:.6}\nsize = {:.4}\n\n",
+                v3(&p0),
+                v3(&dir),
+                rng.gen_range(0.03..0.08)
+            ));
+        } else {
+            out.push_str(&format!(
+                "[[poles]]\nid = \"O{k}\"\nshape = \"square\"\np0 = {}\ndir = {}\nlength = {length:.6}\nsize = {:.4}\nroll_deg = {:.3}\n\n",
+                v3(&p0),
+                v3(&dir),
+                rng.gen_range(0.03..0.08),
+                rng.gen_range(0.0..90.0)
+            ));
+        }
+    }
+    foothold(&mut out, "F0", "BASE", &base_frame);
+    foothold(&mut out, "F1", "FROM", &from);
+    foothold(&mut out, "F2", "TO", &to);
+    out.push_str(&format!(
+        "[[steps]]\nid = \"S\"\nbase = \"F0\"\nfrom = \"F1\"\nto = \"F2\"\nbase_gripper = \"{}\"\n",
+        base.name()
+    ));
+    out
+}
+
+fn run(args: &[&str], world: &Path) -> (Option<i32>, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+        .args(args)
+        .arg(world)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[derive(Default, Debug)]
+struct Tally {
+    redrawn: usize,
+    verified: usize,
+    passed: usize,
+    no_plan: usize,
+}
+
+fn sweep(robot_name: &str, base: Gripper, worlds: usize, dir: &Path) -> Tally {
+    let robot = Robot::builtin(robot_name).unwrap();
+    let seed = 10 * robot.dof() as u64 + (base == Gripper::G2) as u64;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut tally = Tally::default();
+    let mut drawn = 0;
+    while tally.verified < worlds {
+        drawn += 1;
+        assert!(drawn < 200 * worlds, "too few feasible worlds: {tally:?}");
+        let path = dir.join(format!("{robot_name}-{}-{drawn}.toml", base.name()));
+        std::fs::write(&path, world_text(robot_name, &robot, base, &mut rng)).unwrap();
+        let (code, stdout, stderr) = run(&["check", "--json"], &path);
+        let doc: serde_json::Value = serde_json::from_str(&stdout)
+            .unwrap_or_else(|e| panic!("check --json of {}: {e}\n{stderr}", path.display()));
+        match code {
+            Some(0) => assert_eq!(doc["ok"], true),
+            Some(1) => {
+                // Infeasible footholds (an end colliding or out of reach): redraw.
+                assert_eq!(doc["ok"], false, "{}", path.display());
+                tally.redrawn += 1;
+                continue;
+            }
+            other => panic!("check exited {other:?} on {}:\n{stderr}", path.display()),
+        }
+        tally.verified += 1;
+        let mcap = path.with_extension("mcap");
+        let (code, stdout, stderr) = run(
+            &["verify", "--json", "--record", mcap.to_str().unwrap()],
+            &path,
+        );
+        let doc: serde_json::Value = serde_json::from_str(&stdout)
+            .unwrap_or_else(|e| panic!("verify --json of {}: {e}\n{stderr}", path.display()));
+        match code {
+            Some(0) => {
+                assert_eq!(doc["pass"], true);
+                tally.passed += 1;
+            }
+            Some(1) => {
+                // A failure is allowed only as "no plan found", never a physics failure.
+                let error = doc["error"].as_str().unwrap_or_default();
+                assert!(
+                    error.contains("no path found"),
+                    "{} failed in physics:\n{stdout}\n{}",
+                    path.display(),
+                    std::fs::read_to_string(&path).unwrap()
+                );
+                tally.no_plan += 1;
+                println!("{robot_name} base {}: {error}", base.name());
+            }
+            other => panic!("verify exited {other:?} on {}:\n{stderr}", path.display()),
+        }
+    }
+    tally
+}
+
+#[test]
+fn generated_trusses_plan_and_pass_physics() {
+    let worlds = std::env::var("GENERATED_TRUSSES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(WORLDS);
+    let dir = tempfile::tempdir().unwrap();
+    let (mut verified, mut passed) = (0, 0);
+    for robot in ["climbot5d", "climbot6d"] {
+        for base in [Gripper::G1, Gripper::G2] {
+            let t = sweep(robot, base, worlds, dir.path());
+            println!("{robot} base {}: {t:?}", base.name());
+            verified += t.verified;
+            passed += t.passed;
+        }
+    }
+    // Measured at 30 worlds per robot and base: 114 of 120 planned (and passed), the other
+    // 6 hit the iteration or node limit.
+    assert!(
+        passed * 100 >= verified * 85,
+        "only {passed} of {verified} feasible generated steps planned"
+    );
+}
