@@ -10,6 +10,9 @@
 //! What must hold: no command panics or mis-reports bad input; every verified plan passes
 //! physics (zero contacts, zero UNSAFE planner/physics disagreements, target reached); and
 //! the planner finds a plan for nearly every feasible step.
+//!
+//! `GENERATED_TRUSSES=30 GENERATED_TRUSSES_DIR=/tmp/gen cargo test --release --test
+//! generated_trusses -- --nocapture` runs a larger sweep and keeps its worlds.
 
 use std::path::Path;
 use std::process::Command;
@@ -195,7 +198,7 @@ fn sweep(robot_name: &str, base: Gripper, worlds: usize, dir: &Path) -> Tally {
                     std::fs::read_to_string(&path).unwrap()
                 );
                 tally.no_plan += 1;
-                println!("{robot_name} base {}: {error}", base.name());
+                println!("{}: {error}", path.display());
             }
             other => panic!("verify exited {other:?} on {}:\n{stderr}", path.display()),
         }
@@ -209,11 +212,15 @@ fn generated_trusses_plan_and_pass_physics() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(WORLDS);
-    let dir = tempfile::tempdir().unwrap();
+    // GENERATED_TRUSSES_DIR keeps the worlds (and recordings) there to look at.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir =
+        std::env::var_os("GENERATED_TRUSSES_DIR").map_or(tmp.path().to_path_buf(), Into::into);
+    std::fs::create_dir_all(&dir).unwrap();
     let (mut verified, mut passed) = (0, 0);
     for robot in ["climbot5d", "climbot6d"] {
         for base in [Gripper::G1, Gripper::G2] {
-            let t = sweep(robot, base, worlds, dir.path());
+            let t = sweep(robot, base, worlds, &dir);
             println!("{robot} base {}: {t:?}", base.name());
             verified += t.verified;
             passed += t.passed;
