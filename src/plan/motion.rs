@@ -300,6 +300,26 @@ impl<'a> Motion<'a> {
         };
         self.waypoints.clear();
         self.waypoints.push(from.q);
+        if let Target::Joints(q) = to {
+            // A joint segment: the lerps of two configurations within the (box) limits are
+            // within them, and only the end needs its grasp frame (FK).
+            if !self.robot.within_limits(&q[..dof]) {
+                self.stats.edges_unreachable += 1;
+                return None;
+            }
+            for i in 1..=k {
+                match self.space.interpolate(from, to, i as f64 / k as f64) {
+                    Target::Joints(w) => self.waypoints.push(w),
+                    Target::Pose { .. } => unreachable!("a joint target interpolates in joints"),
+                }
+            }
+            if !self.polyline_free(true) {
+                self.stats.edges_colliding += 1;
+                return None;
+            }
+            out.extend_from_slice(&self.waypoints[1..]);
+            return Some(self.state_from_q(&q[..dof]));
+        }
         let mut prev = *from;
         let mut chained = true;
         for i in 1..=k {
@@ -325,7 +345,7 @@ impl<'a> Motion<'a> {
             // Where the straight task-space line leaves the workspace or crosses a singularity
             // (the IK branch would jump), reach the target on the IK branch nearest the start
             // by a straight joint-space segment instead: continuous, and checked the same way.
-            if !self.cfg.joint_fallback || matches!(to, Target::Joints(_)) {
+            if !self.cfg.joint_fallback {
                 return None;
             }
             let st = self.realize(to, from)?;
@@ -341,8 +361,7 @@ impl<'a> Motion<'a> {
             self.stats.joint_fallbacks += 1;
             prev = st;
         }
-        // A joint-space edge is one straight segment, whatever its waypoints (lerps of it).
-        if !self.polyline_free(matches!(to, Target::Joints(_))) {
+        if !self.polyline_free(false) {
             self.stats.edges_colliding += 1;
             return None;
         }
@@ -369,7 +388,7 @@ impl<'a> Motion<'a> {
             self.waypoints.push(st.q);
             return Some(st);
         }
-        if depth >= 4 || matches!(to, Target::Joints(_)) {
+        if depth >= 4 {
             self.stats.edges_branch_jump += 1;
             return None;
         }
