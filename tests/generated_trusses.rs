@@ -20,8 +20,9 @@ use std::process::Command;
 use nalgebra::{Isometry3, Point3, Rotation3, Unit, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use trussclimb::collision::{Checker, DEFAULT_MARGIN};
 use trussclimb::robot::Robot;
-use trussclimb::world::{Gripper, grasp_rotation};
+use trussclimb::world::{Gripper, World, grasp_rotation};
 
 /// Worlds per robot and base gripper in CI (`GENERATED_TRUSSES` overrides it).
 const WORLDS: usize = 8;
@@ -78,6 +79,45 @@ fn random_q(robot: &Robot, rng: &mut ChaCha8Rng) -> Vec<f64> {
         .collect()
 }
 
+/// Obstacle poles (ids `{prefix}0`, …) across the region a swing gripper sweeps from `from`
+/// to `to` about a base at `base`: through a point between the two footholds (pulled towards
+/// the base), in a random direction; cylinders and rolled square beams of 30–80 mm.
+fn obstacles(
+    out: &mut String,
+    rng: &mut ChaCha8Rng,
+    base_frame: &Isometry3<f64>,
+    from: &Isometry3<f64>,
+    to: &Isometry3<f64>,
+    prefix: &str,
+    count: std::ops::RangeInclusive<usize>,
+) {
+    for k in 0..rng.gen_range(count) {
+        let s: f64 = rng.gen_range(0.2..0.8);
+        let mid = from.translation.vector * s + to.translation.vector * (1.0 - s);
+        let toward_base = base_frame.translation.vector - mid;
+        let c = mid + toward_base * rng.gen_range(0.0..0.5) + unit(rng).into_inner() * 0.1;
+        let dir = unit(rng);
+        let length: f64 = rng.gen_range(0.8..2.5);
+        let p0 = c - dir.into_inner() * (length / 2.0);
+        if rng.gen_bool(0.5) {
+            out.push_str(&format!(
+                "[[poles]]\nid = \"{prefix}{k}\"\nshape = \"cylinder\"\np0 = {}\ndir = {}\nlength = {length:.6}\nsize = {:.4}\n\n",
+                v3(&p0),
+                v3(&dir),
+                rng.gen_range(0.03..0.08)
+            ));
+        } else {
+            out.push_str(&format!(
+                "[[poles]]\nid = \"{prefix}{k}\"\nshape = \"square\"\np0 = {}\ndir = {}\nlength = {length:.6}\nsize = {:.4}\nroll_deg = {:.3}\n\n",
+                v3(&p0),
+                v3(&dir),
+                rng.gen_range(0.03..0.08),
+                rng.gen_range(0.0..90.0)
+            ));
+        }
+    }
+}
+
 /// One random world with one step `S` (TOML text).
 fn world_text(robot_name: &str, robot: &Robot, base: Gripper, rng: &mut ChaCha8Rng) -> String {
     let n_b = unit(rng);
@@ -93,33 +133,7 @@ fn world_text(robot_name: &str, robot: &Robot, base: Gripper, rng: &mut ChaCha8R
     foothold_pole(&mut out, "BASE", &base_frame);
     foothold_pole(&mut out, "FROM", &from);
     foothold_pole(&mut out, "TO", &to);
-    // Obstacles across the region the swing gripper sweeps: through a point between the two
-    // footholds (pulled towards the base), in a random direction.
-    for k in 0..rng.gen_range(1..=4) {
-        let s: f64 = rng.gen_range(0.2..0.8);
-        let mid = from.translation.vector * s + to.translation.vector * (1.0 - s);
-        let toward_base = base_frame.translation.vector - mid;
-        let c = mid + toward_base * rng.gen_range(0.0..0.5) + unit(rng).into_inner() * 0.1;
-        let dir = unit(rng);
-        let length: f64 = rng.gen_range(0.8..2.5);
-        let p0 = c - dir.into_inner() * (length / 2.0);
-        if rng.gen_bool(0.5) {
-            out.push_str(&format!(
-                "[[poles]]\nid = \"O{k}\"\nshape = \"cylinder\"\np0 = {}\ndir = {}\nlength = {length:.6}\nsize = {:.4}\n\n",
-                v3(&p0),
-                v3(&dir),
-                rng.gen_range(0.03..0.08)
-            ));
-        } else {
-            out.push_str(&format!(
-                "[[poles]]\nid = \"O{k}\"\nshape = \"square\"\np0 = {}\ndir = {}\nlength = {length:.6}\nsize = {:.4}\nroll_deg = {:.3}\n\n",
-                v3(&p0),
-                v3(&dir),
-                rng.gen_range(0.03..0.08),
-                rng.gen_range(0.0..90.0)
-            ));
-        }
-    }
+    obstacles(&mut out, rng, &base_frame, &from, &to, "O", 1..=4);
     foothold(&mut out, "F0", "BASE", &base_frame);
     foothold(&mut out, "F1", "FROM", &from);
     foothold(&mut out, "F2", "TO", &to);
@@ -128,6 +142,88 @@ fn world_text(robot_name: &str, robot: &Robot, base: Gripper, rng: &mut ChaCha8R
         base.name()
     ));
     out
+}
+
+/// A random climb of `n` steps with alternating grippers (g1 first) and its world: F1 is a
+/// random frame, F0 = F1 · swing(g1, q0), and F(k+1) = F(k) · swing(base k, q_k), so step k
+/// (base F(k), from F(k−1), to F(k+1)) starts in the configuration the previous one ended in.
+/// `None` when some q_k collides in a step it belongs to (the climb's starts are fixed, so
+/// `check`'s any-branch test would not catch it).
+fn climb_text(robot_name: &str, robot: &Robot, n: usize, rng: &mut ChaCha8Rng) -> Option<String> {
+    let p1 = Point3::new(
+        rng.gen_range(-2.0..2.0),
+        rng.gen_range(-2.0..2.0),
+        rng.gen_range(0.0..2.0),
+    );
+    let f1 = trussclimb::world::grasp_frame(&p1, &unit(rng), rng.gen_range(-3.1..3.1));
+    let base_of = |k: usize| if k % 2 == 1 { Gripper::G1 } else { Gripper::G2 };
+    // Configurations free of self-contact and of their own base pole (drawn again until so).
+    let alone = |base: Gripper| {
+        let text = format!(
+            "name = \"alone\"\nrobot = \"{robot_name}\"\n\n[[poles]]\nid = \"P\"\nshape = \"cylinder\"\n\
+             p0 = [-0.8, 0, 0]\ndir = [1, 0, 0]\nlength = 1.6\nsize = 0.06\n\n\
+             [[footholds]]\nid = \"F\"\npole = \"P\"\nt = 0.8\ngamma_deg = 0\n"
+        );
+        let world = World::from_str(&text, "alone", Path::new(".")).unwrap();
+        Checker::new(robot, &world, base, 0, DEFAULT_MARGIN)
+    };
+    let mut checkers = [alone(Gripper::G1), alone(Gripper::G2)];
+    let qs: Vec<Vec<f64>> = (0..=n)
+        .map(|k| {
+            let c = &mut checkers[(base_of(k.max(1)) == Gripper::G2) as usize];
+            loop {
+                let q = random_q(robot, rng);
+                if !c.in_collision(robot, &q) {
+                    return q;
+                }
+            }
+        })
+        .collect();
+    let mut frames = vec![f1 * robot.swing_pose(Gripper::G1, &qs[0]), f1];
+    for k in 1..=n {
+        let next = frames[k] * robot.swing_pose(base_of(k), &qs[k]);
+        frames.push(next);
+    }
+    let mut out = format!("name = \"generated-climb\"\nrobot = \"{robot_name}\"\n\n");
+    for (k, f) in frames.iter().enumerate() {
+        foothold_pole(&mut out, &format!("P{k}"), f);
+    }
+    for k in 1..=n {
+        obstacles(
+            &mut out,
+            rng,
+            &frames[k],
+            &frames[k - 1],
+            &frames[k + 1],
+            &format!("O{k}_"),
+            0..=1,
+        );
+    }
+    for (k, f) in frames.iter().enumerate() {
+        foothold(&mut out, &format!("F{k}"), &format!("P{k}"), f);
+    }
+    let mut steps = Vec::new();
+    for k in 1..=n {
+        out.push_str(&format!(
+            "[[steps]]\nid = \"C-{k}\"\nbase = \"F{k}\"\nfrom = \"F{}\"\nto = \"F{}\"\nbase_gripper = \"{}\"\n\n",
+            k - 1,
+            k + 1,
+            base_of(k).name()
+        ));
+        steps.push(format!("[\"F{k}\", \"F{}\", \"F{}\"]", k - 1, k + 1));
+    }
+    out.push_str(&format!(
+        "[[climbs]]\nid = \"C\"\nbase_gripper = \"g1\"\nsteps = [{}]\n",
+        steps.join(", ")
+    ));
+    let world = World::from_str(&out, "generated", Path::new(".")).unwrap();
+    for (k, step) in world.steps.iter().enumerate() {
+        let mut c = Checker::new(robot, &world, step.base_gripper, step.base, DEFAULT_MARGIN);
+        if c.in_collision(robot, &qs[k]) || c.in_collision(robot, &qs[k + 1]) {
+            return None;
+        }
+    }
+    Some(out)
 }
 
 fn run(args: &[&str], world: &Path) -> (Option<i32>, String, String) {
@@ -232,4 +328,86 @@ fn generated_trusses_plan_and_pass_physics() {
         passed * 100 >= verified * 85,
         "only {passed} of {verified} feasible generated steps planned"
     );
+}
+
+/// Generated three-step climbs, planned and simulated as one physics run (`verify --climb`):
+/// base switches with re-rooting on generic geometry.
+#[test]
+fn generated_climbs_plan_and_pass_physics() {
+    let climbs = std::env::var("GENERATED_TRUSSES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(WORLDS);
+    let tmp = tempfile::tempdir().unwrap();
+    let dir =
+        std::env::var_os("GENERATED_TRUSSES_DIR").map_or(tmp.path().to_path_buf(), Into::into);
+    std::fs::create_dir_all(&dir).unwrap();
+    for robot_name in ["climbot5d", "climbot6d"] {
+        let robot = Robot::builtin(robot_name).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + robot.dof() as u64);
+        let mut tally = Tally::default();
+        let (mut drawn, mut colliding) = (0, 0);
+        while tally.verified < climbs {
+            drawn += 1;
+            assert!(drawn < 500 * climbs, "too few feasible climbs: {tally:?}");
+            let Some(text) = climb_text(robot_name, &robot, 3, &mut rng) else {
+                tally.redrawn += 1;
+                colliding += 1;
+                continue;
+            };
+            let path = dir.join(format!("{robot_name}-climb-{drawn}.toml"));
+            std::fs::write(&path, &text).unwrap();
+            let (code, stdout, stderr) = run(&["check", "--json"], &path);
+            match code {
+                Some(0) => {}
+                Some(1) => {
+                    tally.redrawn += 1;
+                    continue;
+                }
+                other => panic!(
+                    "check exited {other:?} on {}:\n{stdout}{stderr}",
+                    path.display()
+                ),
+            }
+            tally.verified += 1;
+            let mcap = path.with_extension("mcap");
+            let (code, stdout, stderr) = run(
+                &[
+                    "verify",
+                    "--climb",
+                    "C",
+                    "--json",
+                    "--record",
+                    mcap.to_str().unwrap(),
+                ],
+                &path,
+            );
+            let doc: serde_json::Value = serde_json::from_str(&stdout)
+                .unwrap_or_else(|e| panic!("verify --json of {}: {e}\n{stderr}", path.display()));
+            match code {
+                Some(0) => {
+                    assert_eq!(doc["pass"], true);
+                    tally.passed += 1;
+                }
+                Some(1) => {
+                    let error = doc["error"].as_str().unwrap_or_default();
+                    assert!(
+                        error.contains("no path found"),
+                        "{} failed:\n{stdout}\n{text}",
+                        path.display()
+                    );
+                    tally.no_plan += 1;
+                    println!("{}: {error}", path.display());
+                }
+                other => panic!("verify exited {other:?} on {}:\n{stderr}", path.display()),
+            }
+        }
+        println!("{robot_name} climbs: {tally:?} ({colliding} redrawn for a colliding start)");
+        assert!(
+            tally.passed * 100 >= tally.verified * 75,
+            "only {} of {} feasible generated climbs planned",
+            tally.passed,
+            tally.verified
+        );
+    }
 }

@@ -189,6 +189,9 @@ fn offset_target(at: &State, offset: &Isometry3<f64>, fraction: f64) -> Isometry
 /// (eq. 5–7), validated like any edge, at the longest of `OFFSET_FRACTIONS` that is free.
 fn offset_segment(motion: &mut Motion<'_>, at: &State, offset: &Isometry3<f64>) -> Option<Offset> {
     OFFSET_FRACTIONS.iter().find_map(|&f| {
+        if f == 0.0 {
+            return Some((*at, vec![at.q], 0.0)); // no offset: IK would only add rounding
+        }
         let frame = offset_target(at, offset, f);
         let t = Target::Pose {
             p: frame.translation.vector,

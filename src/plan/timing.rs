@@ -69,7 +69,7 @@ const MAX_SPEED_RATIO: f64 = 3.0;
 /// gets stuck: the limits always hold. Each segment's rate is then locally maximal (no single
 /// segment can be sped up alone).
 ///
-/// Repeated waypoints (zero-length segments) share the time stamp of their predecessor; a
+/// Repeated waypoints ([`is_repeat`]) share the time stamp of their predecessor; a
 /// single waypoint gets `[0.0]`, an empty path no stamps.
 pub fn time_parameterize(
     path: &[Vec<f64>],
@@ -89,7 +89,7 @@ pub fn time_parameterize(
     let segments: Vec<(usize, Vec<f64>)> = path
         .windows(2)
         .enumerate()
-        .filter(|(_, w)| w[0] != w[1])
+        .filter(|(i, _)| !is_repeat(path, i + 1))
         .map(|(i, w)| (i, w[1].iter().zip(&w[0]).map(|(b, a)| b - a).collect()))
         .collect();
     let mut times = vec![0.0; path.len()];
@@ -377,9 +377,20 @@ pub fn timed_samples(
     Ok(out)
 }
 
-/// Whether waypoint `i` repeats its predecessor (merged into it by [`timed_samples`]).
+/// Largest joint difference (rad) at which a waypoint counts as a repeat of its predecessor:
+/// rounding (an IK solution of the same pose, say) differs by ~1e-15, and a segment that short
+/// is no motion but would still have to start from rest, capping the speed that the next
+/// segments can reach (measured: one 2e-15 rad first segment stretched a 6 s step to 59 h).
+const REPEAT_TOLERANCE: f64 = 1e-9;
+
+/// Whether waypoint `i` repeats its predecessor to `REPEAT_TOLERANCE` (merged into it by
+/// [`timed_samples`]; the motion dropped is at most 1e-9 rad per joint).
 pub fn is_repeat(path: &[Vec<f64>], i: usize) -> bool {
-    i > 0 && path[i] == path[i - 1]
+    i > 0
+        && path[i]
+            .iter()
+            .zip(&path[i - 1])
+            .all(|(a, b)| (a - b).abs() <= REPEAT_TOLERANCE)
 }
 
 /// Deepest bisection of a sub-interval before the tip is declared discontinuous.
@@ -583,6 +594,29 @@ mod tests {
             assert!((total - exact).abs() < 0.005 * exact, "{total} vs {exact}");
             assert!(total >= exact * (1.0 - 1e-3), "faster than the optimum");
         }
+    }
+
+    /// Waypoints that repeat their predecessor only to rounding (1e-15 rad, as an IK solution
+    /// of the same pose) at either end or inside cost no time: before, a 2e-15 rad first
+    /// segment had to start from rest and stretched a 6 s step to 59 h.
+    #[test]
+    fn rounding_repeats_cost_no_time() {
+        let n = 100;
+        let line: Vec<Vec<f64>> = (0..=n).map(|i| vec![i as f64 / n as f64, 0.0]).collect();
+        let clean = *time_parameterize(&line, &[1.0, 1.0], &[2.0, 2.0])
+            .unwrap()
+            .last()
+            .unwrap();
+        let nudge = |q: &Vec<f64>| vec![q[0] + 2e-15, q[1] - 1e-15];
+        let mut noisy = vec![line[0].clone(), nudge(&line[0])];
+        noisy.extend(line[1..50].iter().cloned());
+        noisy.push(nudge(&line[49]));
+        noisy.extend(line[50..].iter().cloned());
+        noisy.push(nudge(&line[n]));
+        let times = time_parameterize(&noisy, &[1.0, 1.0], &[2.0, 2.0]).unwrap();
+        assert!((times.last().unwrap() - clean).abs() < 1e-9 * clean);
+        let samples = timed_samples(&noisy, &times).unwrap();
+        assert_eq!(samples.len(), line.len());
     }
 
     /// No segment can be sped up on its own: multiplying any one rate by 1 + 1e-4 breaks a
