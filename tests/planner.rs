@@ -301,3 +301,24 @@ fn paper_6d_s1_does_not_flip_the_wrist() {
         );
     }
 }
+
+/// A tree that swings the gripper around is searched again and the shorter path kept:
+/// `trussclimb plan climb-5d --step C1-2 --seed 1` (task space) swung the gripper 5.99 m
+/// where every other seed of that step stays under 1.1 m; now 0.92 m.
+#[test]
+fn a_long_swing_is_searched_again() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+        .args([
+            "plan", "climb-5d", "--step", "C1-2", "--seed", "1", "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let length = doc["steps"][0]["stats"]["path_length_m"].as_f64().unwrap();
+    assert!(length < 2.0, "{length} m");
+}

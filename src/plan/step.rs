@@ -255,6 +255,54 @@ impl Offsets {
     }
 }
 
+/// A path found by the Bi-RRT is searched again (fresh trees, the next branch pair) when its
+/// smoothed swing arc exceeds both `LONG_PATH_RATIO` times the straight distance between the
+/// two offset poses and `LONG_PATH_TURNS` half-turns of the arm at full reach (l234·π), up
+/// to `LONG_PATH_RETRIES` times, and the shortest is kept: where a tree swings the gripper
+/// around and no shortcut between its vertices is valid, another tree usually does not
+/// (climb-5d C1-2 seed 1, task space: 5.99 m → 0.92 m). The reach term keeps the retries to
+/// such outliers: with the ratio alone, ordinary flips and inchworm steps were retried and a
+/// joint-space plan cost 28 % more instructions (median of the bench's first 10 runs).
+const LONG_PATH_RATIO: f64 = 3.0;
+const LONG_PATH_TURNS: f64 = 1.5;
+const LONG_PATH_RETRIES: usize = 2;
+
+/// A Bi-RRT result after the shortcut and the spline, with the arcs of each stage.
+struct Smoothed {
+    result: birrt::BiRrtResult,
+    raw_length_m: f64,
+    shortcut_length_m: f64,
+    middle: Vec<[f64; MAX_DOF]>,
+    smoothed_length_m: f64,
+}
+
+/// Smoothing: shortcut, then the B-spline, which replaces the shortcut polyline unless it
+/// swings the gripper farther (its edges may fall back to joint segments too).
+fn smooth_path(motion: &mut Motion<'_>, result: birrt::BiRrtResult) -> Smoothed {
+    let raw_length_m = motion.tip_arc(&result.joint_path);
+    let sc = simplify::shortcut(
+        motion,
+        &result.vertices,
+        &result.joint_path,
+        &result.vertex_path_index,
+    );
+    let shortcut_length_m = motion.tip_arc(&sc.joint_path);
+    let (middle, smoothed_length_m) = simplify::smooth(motion, &sc)
+        .map(|spline| {
+            let len = motion.tip_arc(&spline);
+            (spline, len)
+        })
+        .filter(|(_, len)| *len <= shortcut_length_m)
+        .unwrap_or_else(|| (sc.joint_path.clone(), shortcut_length_m));
+    Smoothed {
+        result,
+        raw_length_m,
+        shortcut_length_m,
+        middle,
+        smoothed_length_m,
+    }
+}
+
 /// Plans one step. Deterministic for a given `rng` state.
 pub fn plan_step<R: Rng>(
     robot: &Robot,
@@ -365,6 +413,8 @@ pub fn plan_step<R: Rng>(
     // A tree pair that hits the node limit is restarted afresh (random restarts keep the
     // paper's 500-node trees but not its failure rate), cycling through the branch pairs.
     let attempts = pairs.iter().cycle().take(pairs.len() * MAX_RESTARTS);
+    let mut smoothing_time_s = 0.0;
+    let mut retries = 0;
     for (i, j, _, _) in attempts {
         let (Some(start), Some(goal)) = (
             offsets.get(&mut motion, &free, 0, *i).map(|o| o.0),
@@ -384,8 +434,24 @@ pub fn plan_step<R: Rng>(
                 total.tree_nodes = r.stats.tree_nodes;
                 total.sampling_time_s += r.stats.sampling_time_s;
                 total.nearest_time_s += r.stats.nearest_time_s;
-                found = Some((*i, *j, r));
-                break;
+                let t_smooth = Instant::now();
+                let path = smooth_path(&mut motion, r);
+                smoothing_time_s += t_smooth.elapsed().as_secs_f64();
+                let long = path.smoothed_length_m
+                    > (LONG_PATH_RATIO * (goal.p - start.p).norm())
+                        .max(LONG_PATH_TURNS * std::f64::consts::PI * robot.dims.l234());
+                if found
+                    .as_ref()
+                    .is_none_or(|(_, _, b): &(usize, usize, Smoothed)| {
+                        path.smoothed_length_m < b.smoothed_length_m
+                    })
+                {
+                    found = Some((*i, *j, path));
+                }
+                if !long || retries == LONG_PATH_RETRIES {
+                    break;
+                }
+                retries += 1;
             }
             Err((f, s)) => {
                 failure = f;
@@ -396,7 +462,7 @@ pub fn plan_step<R: Rng>(
             }
         }
     }
-    let Some((i, j, result)) = found else {
+    let Some((i, j, smoothed)) = found else {
         let reason = match failure {
             BiRrtFailure::NodeLimit => "node limit reached",
             BiRrtFailure::IterationLimit => "iteration limit reached",
@@ -412,31 +478,17 @@ pub fn plan_step<R: Rng>(
             colliding: motion.stats.edges_colliding,
         });
     };
-    let planning_done = Instant::now();
-
-    // Smoothing: shortcut, then the B-spline (falls back to the shortcut polyline).
-    let raw_length_m = motion.tip_arc(&result.joint_path);
-    let sc = simplify::shortcut(
-        &mut motion,
-        &result.vertices,
-        &result.joint_path,
-        &result.vertex_path_index,
-    );
-    let shortcut_length_m = motion.tip_arc(&sc.joint_path);
-    // The spline replaces the shortcut polyline unless it swings the gripper farther (its
-    // edges may fall back to joint segments too).
-    let (middle, smoothed_length_m) = simplify::smooth(&mut motion, &sc)
-        .map(|spline| {
-            let len = motion.tip_arc(&spline);
-            (spline, len)
-        })
-        .filter(|(_, len)| *len <= shortcut_length_m)
-        .unwrap_or_else(|| (sc.joint_path.clone(), shortcut_length_m));
+    let Smoothed {
+        result,
+        raw_length_m,
+        shortcut_length_m,
+        middle,
+        smoothed_length_m,
+    } = smoothed;
     // Splice P → P′, the middle, Q′ → Q.
     let mut path: Vec<[f64; MAX_DOF]> = offsets.waypoints(0, i).to_vec();
     path.extend(middle.iter().skip(1));
     path.extend(offsets.waypoints(1, j).iter().rev().skip(1));
-    let smoothing_time_s = planning_done.elapsed().as_secs_f64();
 
     // Time parameterisation with the URDF velocity limits and the acceleration limit.
     let jp: Vec<Vec<f64>> = path.iter().map(|q| q[..dof].to_vec()).collect();
