@@ -322,8 +322,8 @@ fn generated_trusses_plan_and_pass_physics() {
             passed += t.passed;
         }
     }
-    // Measured at 30 worlds per robot and base: 113 of 120 planned (and passed), the other
-    // 7 hit the iteration or node limit; climbs: 56 of 60.
+    // Measured at 30 worlds per robot and base: 118 of 120 planned (and passed), the other
+    // 2 hit the iteration or node limit in both spaces; climbs: 57 of 60.
     assert!(
         passed * 100 >= verified * 85,
         "only {passed} of {verified} feasible generated steps planned"

@@ -322,3 +322,25 @@ fn a_long_swing_is_searched_again() {
     let length = doc["steps"][0]["stats"]["path_length_m"].as_f64().unwrap();
     assert!(length < 2.0, "{length} m");
 }
+
+/// A step the task-space planner cannot connect is planned in joint space instead, with a
+/// warning, and passes physics (`verify`, the default task space).
+#[test]
+fn a_task_space_dead_end_falls_back_to_joint_space() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+        .args([
+            "verify",
+            "tests/data/task_space_dead_end.toml",
+            "--json",
+            "--record",
+        ])
+        .arg(dir.path().join("x.mcap"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("planning in joint space"), "{stderr}");
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["pass"], true);
+}

@@ -129,7 +129,8 @@ pub struct Select {
 
 #[derive(Args, Debug, Clone)]
 pub struct PlannerArgs {
-    /// Planning space: task (the paper's state) or joint (OMPL/MoveIt style).
+    /// Planning space: task (the paper's state) or joint (OMPL/MoveIt style). A step that
+    /// finds no path in task space is planned again in joint space, with a warning.
     #[arg(long, value_enum, default_value_t = SpaceArg::Task)]
     pub space: SpaceArg,
     /// Seed of the one RNG every random choice flows from (same seed, same plan).

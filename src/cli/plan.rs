@@ -10,7 +10,7 @@ use serde_json::json;
 
 use super::{PlannerArgs, Select, load, print_json, write_atomic};
 use trussclimb::plan::file::{FORMAT, PlanFile};
-use trussclimb::plan::{PlanError, PlanOptions, StepPlan, StepRequest, plan_step};
+use trussclimb::plan::{PlanError, PlanOptions, SpaceKind, StepPlan, StepRequest, plan_step};
 use trussclimb::robot::Robot;
 use trussclimb::world::World;
 
@@ -103,6 +103,11 @@ pub fn gait(world: &World, r: &StepRequest) -> &'static str {
 /// Plans every request; in a climb each step starts where the previous one ended (the same
 /// joint vector: plan samples are in URDF joint order whichever gripper is the base). The
 /// first failure ends the run.
+///
+/// A step that finds no path in task space is planned again in joint space (with a warning):
+/// the 5D task-space state carries the approach sign by continuity and cannot reach every
+/// configuration the joints can. Measured on generated trusses (`tests/generated_trusses.rs`,
+/// 30 per robot and base): joint space planned 5 of the 7 steps that task space could not.
 pub fn plan_all(
     world: &World,
     robot: &Robot,
@@ -119,7 +124,20 @@ pub fn plan_all(
                 .and_then(|p| p.step.samples.last())
                 .map(|s| s.q.clone());
         }
-        let p = plan_step(robot, world, &r, opts, &mut step_rng(seed, k))?;
+        let p = match plan_step(robot, world, &r, opts, &mut step_rng(seed, k)) {
+            Err(PlanError::NoPath { .. }) if opts.space == SpaceKind::Task => {
+                eprintln!(
+                    "warning: step {}: no path found in task space; planning in joint space",
+                    r.id
+                );
+                let joint = PlanOptions {
+                    space: SpaceKind::Joint,
+                    ..*opts
+                };
+                plan_step(robot, world, &r, &joint, &mut step_rng(seed, k))?
+            }
+            p => p?,
+        };
         let requested = opts.retreat_dx.hypot(opts.retreat_dz);
         for (what, used) in [("retreat", p.retreat_m), ("approach", p.approach_m)] {
             if used < requested {
@@ -167,6 +185,7 @@ pub fn summary_json(p: &StepPlan, gait: &str) -> serde_json::Value {
         "raw_length_m": p.raw_length_m,
         "shortcut_length_m": p.shortcut_length_m,
         "smoothed_length_m": p.smoothed_length_m,
+        "space": p.space,
         "retreat_m": p.retreat_m,
         "approach_m": p.approach_m,
         "motion": p.motion,

@@ -110,7 +110,8 @@ pub enum PlanError {
     #[error(
         "step \"{step}\": no path found ({reason} after {iterations} iterations, {nodes} tree nodes; \
          task-space interpolation failed {unreachable}× unreachable, {branch_jumps}× IK branch jump; \
-         {colliding} edges colliding)"
+         {colliding} edges colliding); another --seed, more --max-iterations or the other --space \
+         may find one"
     )]
     NoPath {
         step: String,
@@ -141,6 +142,8 @@ pub struct StepPlan {
     pub shortcut_length_m: f64,
     pub smoothed_length_m: f64,
     pub smoothing_time_s: f64,
+    /// The space the step was planned in.
+    pub space: SpaceKind,
     /// Lengths (m) of the straight retreat and approach used: the requested one, or a
     /// shorter one where it was blocked (`OFFSET_FRACTIONS`).
     pub retreat_m: f64,
@@ -564,6 +567,7 @@ pub fn plan_step<R: Rng>(
         shortcut_length_m,
         smoothed_length_m,
         smoothing_time_s,
+        space: opts.space,
         retreat_m: offsets.length(0, i),
         approach_m: offsets.length(1, j),
         path_world,
