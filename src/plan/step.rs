@@ -109,7 +109,7 @@ pub enum PlanError {
     },
     #[error(
         "step \"{step}\": no path found ({reason} after {iterations} iterations, {nodes} tree nodes; \
-         task-space interpolation failed {unreachable}× unreachable, {branch_jumps}× IK branch jump; \
+         edge interpolation failed {unreachable}× unreachable, {branch_jumps}× IK branch jump; \
          {colliding} edges colliding); another --seed, more --max-iterations or the other --space \
          may find one"
     )]
