@@ -2,8 +2,8 @@
 //! `trussclimb check`, then planned and simulated by `trussclimb verify --json`.
 //!
 //! Each world is built around one random step: a base pole through a random grasp frame,
-//! a `from` and a `to` pole through the swinging gripper's grasp frames at two random
-//! configurations (so both footholds are reachable), and random obstacle poles (cylinders
+//! a `from` and a `to` pole (a square beam, grasped face-on) through the swinging gripper's
+//! grasp frames at two random configurations (so both footholds are reachable), and random obstacle poles (cylinders
 //! and rolled square beams) placed across the space between the two footholds. Nothing is
 //! tuned to the shipped worlds. A world whose footholds `check` finds colliding is redrawn.
 //!
@@ -52,13 +52,22 @@ fn v3(p: &Vector3<f64>) -> String {
     format!("[{:.12}, {:.12}, {:.12}]", p.x, p.y, p.z)
 }
 
-/// A 1.6 m cylinder centred on the grasp frame's origin along its x axis, and the foothold
-/// on it (t = 0.8).
-fn foothold_pole(out: &mut String, id: &str, frame: &Isometry3<f64>) {
+/// A 1.6 m pole centred on the grasp frame's origin along its x axis (the foothold is at
+/// t = 0.8): a 60 mm cylinder, or a 60 mm square beam rolled so that the gripper grasps it
+/// face-on (roll = γ mod 90°, DESIGN.md).
+fn foothold_pole(out: &mut String, id: &str, frame: &Isometry3<f64>, square: bool) {
     let n = frame.rotation * Vector3::x();
     let p0 = frame.translation.vector - n * 0.8;
+    let shape = if square {
+        let roll = gamma_of(&frame.rotation.to_rotation_matrix())
+            .to_degrees()
+            .rem_euclid(90.0);
+        format!("shape = \"square\"\nroll_deg = {roll:.12}")
+    } else {
+        "shape = \"cylinder\"".to_string()
+    };
     out.push_str(&format!(
-        "[[poles]]\nid = \"{id}\"\nshape = \"cylinder\"\np0 = {}\ndir = {}\nlength = 1.6\nsize = 0.06\n\n",
+        "[[poles]]\nid = \"{id}\"\n{shape}\np0 = {}\ndir = {}\nlength = 1.6\nsize = 0.06\n\n",
         v3(&p0),
         v3(&n)
     ));
@@ -130,9 +139,9 @@ fn world_text(robot_name: &str, robot: &Robot, base: Gripper, rng: &mut ChaCha8R
     let from = base_frame * robot.swing_pose(base, &random_q(robot, rng));
     let to = base_frame * robot.swing_pose(base, &random_q(robot, rng));
     let mut out = format!("name = \"generated\"\nrobot = \"{}\"\n\n", robot_name);
-    foothold_pole(&mut out, "BASE", &base_frame);
-    foothold_pole(&mut out, "FROM", &from);
-    foothold_pole(&mut out, "TO", &to);
+    foothold_pole(&mut out, "BASE", &base_frame, false);
+    foothold_pole(&mut out, "FROM", &from, false);
+    foothold_pole(&mut out, "TO", &to, true);
     obstacles(&mut out, rng, &base_frame, &from, &to, "O", 1..=4);
     foothold(&mut out, "F0", "BASE", &base_frame);
     foothold(&mut out, "F1", "FROM", &from);
@@ -186,7 +195,7 @@ fn climb_text(robot_name: &str, robot: &Robot, n: usize, rng: &mut ChaCha8Rng) -
     }
     let mut out = format!("name = \"generated-climb\"\nrobot = \"{robot_name}\"\n\n");
     for (k, f) in frames.iter().enumerate() {
-        foothold_pole(&mut out, &format!("P{k}"), f);
+        foothold_pole(&mut out, &format!("P{k}"), f, k % 2 == 1);
     }
     for k in 1..=n {
         obstacles(
@@ -323,7 +332,7 @@ fn generated_trusses_plan_and_pass_physics() {
         }
     }
     // Measured at 30 worlds per robot and base: 118 of 120 planned (and passed), the other
-    // 2 hit the iteration or node limit in both spaces; climbs: 57 of 60.
+    // 2 hit the iteration or node limit in both spaces; climbs: 59 of 60.
     assert!(
         passed * 100 >= verified * 85,
         "only {passed} of {verified} feasible generated steps planned"
