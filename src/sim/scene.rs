@@ -304,13 +304,31 @@ impl Simulation {
             } else {
                 InteractionGroups::default()
             };
-            let h = pipeline.colliders.insert(
-                ColliderBuilder::new(shape.clone())
-                    .position(pose)
-                    .collision_groups(groups)
-                    .build(),
-            );
-            owners.insert(h, Owner::Pole(p));
+            // rapier sees each pole as pieces of at most 0.4 m: a long brace's one AABB would
+            // overlap most of the robot's bodies and make the narrow phase test them every
+            // step (measured by callgrind on verify paper-6d S1: narrow phase 242 M → 147 M
+            // instructions, the whole run −6 %; pieces of 0.2 m or 0.7 m do no better). The
+            // pieces are the pole exactly, and contacts with any of them are the pole's.
+            let pieces = (pole.half_length / 0.2).ceil().max(1.0) as usize;
+            let piece = PoleGeom {
+                half_length: pole.half_length / pieces as f64,
+                ..pole.clone()
+            };
+            for i in 0..pieces {
+                let along = -pole.half_length + piece.half_length * (2 * i + 1) as f64;
+                let (ps, pp) = PoleGeom {
+                    center: pole.center * nalgebra::Translation3::new(along, 0.0, 0.0),
+                    ..piece.clone()
+                }
+                .collider();
+                let h = pipeline.colliders.insert(
+                    ColliderBuilder::new(ps)
+                        .position(to_pose(&pp))
+                        .collision_groups(groups)
+                        .build(),
+                );
+                owners.insert(h, Owner::Pole(p));
+            }
             pole_colliders.push((p, shape, pose));
         }
 
