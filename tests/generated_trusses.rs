@@ -256,6 +256,70 @@ struct Tally {
     no_plan: usize,
 }
 
+/// Worlds per robot (and base) from `GENERATED_TRUSSES`, and the directory for them:
+/// `GENERATED_TRUSSES_DIR` keeps the worlds (and recordings) there to look at, else a
+/// temporary one (kept alive by the returned guard).
+fn settings() -> (usize, tempfile::TempDir, std::path::PathBuf) {
+    let count = std::env::var("GENERATED_TRUSSES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(WORLDS);
+    let tmp = tempfile::tempdir().unwrap();
+    let dir =
+        std::env::var_os("GENERATED_TRUSSES_DIR").map_or(tmp.path().to_path_buf(), Into::into);
+    std::fs::create_dir_all(&dir).unwrap();
+    (count, tmp, dir)
+}
+
+/// `trussclimb check --json`: whether every footing is feasible (exit 0) or some end collides
+/// or is out of reach (exit 1, to be redrawn); anything else fails the test.
+fn feasible(path: &Path) -> bool {
+    let (code, stdout, stderr) = run(&["check", "--json"], path);
+    let doc: serde_json::Value = serde_json::from_str(&stdout)
+        .unwrap_or_else(|e| panic!("check --json of {}: {e}\n{stderr}", path.display()));
+    match code {
+        Some(0) => {
+            assert_eq!(doc["ok"], true);
+            true
+        }
+        Some(1) => {
+            assert_eq!(doc["ok"], false, "{}", path.display());
+            false
+        }
+        other => panic!("check exited {other:?} on {}:\n{stderr}", path.display()),
+    }
+}
+
+/// `trussclimb verify --json` (plus `extra`) on a feasible world, counted into `tally`: a
+/// failure is allowed only as "no plan found", never a physics failure.
+fn verify_into(tally: &mut Tally, path: &Path, extra: &[&str]) {
+    tally.verified += 1;
+    let mcap = path.with_extension("mcap");
+    let mut args = vec!["verify", "--json", "--record", mcap.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let (code, stdout, stderr) = run(&args, path);
+    let doc: serde_json::Value = serde_json::from_str(&stdout)
+        .unwrap_or_else(|e| panic!("verify --json of {}: {e}\n{stderr}", path.display()));
+    match code {
+        Some(0) => {
+            assert_eq!(doc["pass"], true);
+            tally.passed += 1;
+        }
+        Some(1) => {
+            let error = doc["error"].as_str().unwrap_or_default();
+            assert!(
+                error.contains("no path found"),
+                "{} failed in physics:\n{stdout}\n{}",
+                path.display(),
+                std::fs::read_to_string(path).unwrap()
+            );
+            tally.no_plan += 1;
+            println!("{}: {error}", path.display());
+        }
+        other => panic!("verify exited {other:?} on {}:\n{stderr}", path.display()),
+    }
+}
+
 fn sweep(robot_name: &str, base: Gripper, worlds: usize, dir: &Path) -> Tally {
     let robot = Robot::builtin(robot_name).unwrap();
     let seed = 10 * robot.dof() as u64 + (base == Gripper::G2) as u64;
@@ -267,61 +331,18 @@ fn sweep(robot_name: &str, base: Gripper, worlds: usize, dir: &Path) -> Tally {
         assert!(drawn < 200 * worlds, "too few feasible worlds: {tally:?}");
         let path = dir.join(format!("{robot_name}-{}-{drawn}.toml", base.name()));
         std::fs::write(&path, world_text(robot_name, &robot, base, &mut rng)).unwrap();
-        let (code, stdout, stderr) = run(&["check", "--json"], &path);
-        let doc: serde_json::Value = serde_json::from_str(&stdout)
-            .unwrap_or_else(|e| panic!("check --json of {}: {e}\n{stderr}", path.display()));
-        match code {
-            Some(0) => assert_eq!(doc["ok"], true),
-            Some(1) => {
-                // Infeasible footholds (an end colliding or out of reach): redraw.
-                assert_eq!(doc["ok"], false, "{}", path.display());
-                tally.redrawn += 1;
-                continue;
-            }
-            other => panic!("check exited {other:?} on {}:\n{stderr}", path.display()),
+        if !feasible(&path) {
+            tally.redrawn += 1;
+            continue;
         }
-        tally.verified += 1;
-        let mcap = path.with_extension("mcap");
-        let (code, stdout, stderr) = run(
-            &["verify", "--json", "--record", mcap.to_str().unwrap()],
-            &path,
-        );
-        let doc: serde_json::Value = serde_json::from_str(&stdout)
-            .unwrap_or_else(|e| panic!("verify --json of {}: {e}\n{stderr}", path.display()));
-        match code {
-            Some(0) => {
-                assert_eq!(doc["pass"], true);
-                tally.passed += 1;
-            }
-            Some(1) => {
-                // A failure is allowed only as "no plan found", never a physics failure.
-                let error = doc["error"].as_str().unwrap_or_default();
-                assert!(
-                    error.contains("no path found"),
-                    "{} failed in physics:\n{stdout}\n{}",
-                    path.display(),
-                    std::fs::read_to_string(&path).unwrap()
-                );
-                tally.no_plan += 1;
-                println!("{}: {error}", path.display());
-            }
-            other => panic!("verify exited {other:?} on {}:\n{stderr}", path.display()),
-        }
+        verify_into(&mut tally, &path, &[]);
     }
     tally
 }
 
 #[test]
 fn generated_trusses_plan_and_pass_physics() {
-    let worlds = std::env::var("GENERATED_TRUSSES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(WORLDS);
-    // GENERATED_TRUSSES_DIR keeps the worlds (and recordings) there to look at.
-    let tmp = tempfile::tempdir().unwrap();
-    let dir =
-        std::env::var_os("GENERATED_TRUSSES_DIR").map_or(tmp.path().to_path_buf(), Into::into);
-    std::fs::create_dir_all(&dir).unwrap();
+    let (worlds, _tmp, dir) = settings();
     let (mut verified, mut passed) = (0, 0);
     for robot in ["climbot5d", "climbot6d"] {
         for base in [Gripper::G1, Gripper::G2] {
@@ -343,14 +364,7 @@ fn generated_trusses_plan_and_pass_physics() {
 /// base switches with re-rooting on generic geometry.
 #[test]
 fn generated_climbs_plan_and_pass_physics() {
-    let climbs = std::env::var("GENERATED_TRUSSES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(WORLDS);
-    let tmp = tempfile::tempdir().unwrap();
-    let dir =
-        std::env::var_os("GENERATED_TRUSSES_DIR").map_or(tmp.path().to_path_buf(), Into::into);
-    std::fs::create_dir_all(&dir).unwrap();
+    let (climbs, _tmp, dir) = settings();
     for robot_name in ["climbot5d", "climbot6d"] {
         let robot = Robot::builtin(robot_name).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(100 + robot.dof() as u64);
@@ -366,50 +380,11 @@ fn generated_climbs_plan_and_pass_physics() {
             };
             let path = dir.join(format!("{robot_name}-climb-{drawn}.toml"));
             std::fs::write(&path, &text).unwrap();
-            let (code, stdout, stderr) = run(&["check", "--json"], &path);
-            match code {
-                Some(0) => {}
-                Some(1) => {
-                    tally.redrawn += 1;
-                    continue;
-                }
-                other => panic!(
-                    "check exited {other:?} on {}:\n{stdout}{stderr}",
-                    path.display()
-                ),
+            if !feasible(&path) {
+                tally.redrawn += 1;
+                continue;
             }
-            tally.verified += 1;
-            let mcap = path.with_extension("mcap");
-            let (code, stdout, stderr) = run(
-                &[
-                    "verify",
-                    "--climb",
-                    "C",
-                    "--json",
-                    "--record",
-                    mcap.to_str().unwrap(),
-                ],
-                &path,
-            );
-            let doc: serde_json::Value = serde_json::from_str(&stdout)
-                .unwrap_or_else(|e| panic!("verify --json of {}: {e}\n{stderr}", path.display()));
-            match code {
-                Some(0) => {
-                    assert_eq!(doc["pass"], true);
-                    tally.passed += 1;
-                }
-                Some(1) => {
-                    let error = doc["error"].as_str().unwrap_or_default();
-                    assert!(
-                        error.contains("no path found"),
-                        "{} failed:\n{stdout}\n{text}",
-                        path.display()
-                    );
-                    tally.no_plan += 1;
-                    println!("{}: {error}", path.display());
-                }
-                other => panic!("verify exited {other:?} on {}:\n{stderr}", path.display()),
-            }
+            verify_into(&mut tally, &path, &["--climb", "C"]);
         }
         println!("{robot_name} climbs: {tally:?} ({colliding} redrawn for a colliding start)");
         assert!(
