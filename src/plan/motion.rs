@@ -84,8 +84,6 @@ pub struct Motion<'a> {
     sweep_radii: [f64; MAX_DOF],
     shoulder: Point3<f64>,
     waypoints: Vec<[f64; MAX_DOF]>,
-    /// Scratch of `polyline_free`: a straight edge's two ends.
-    line: Vec<[f64; MAX_DOF]>,
     /// Conservative advancement: clearances at the last check (A) and the next (B), and
     /// each entry's allowed motion.
     clear_a: Vec<f64>,
@@ -136,7 +134,6 @@ impl<'a> Motion<'a> {
             stats: MotionStats::default(),
             base,
             waypoints: Vec::new(),
-            line: Vec::new(),
             clear_a: Vec::new(),
             clear_b: Vec::new(),
             clear_end: Vec::new(),
@@ -307,16 +304,20 @@ impl<'a> Motion<'a> {
                 self.stats.edges_unreachable += 1;
                 return None;
             }
+            // Advanced along as the one straight segment it is, then cut into its waypoints.
+            self.waypoints.push(*q);
+            if !self.advance_along_polyline() {
+                self.stats.edges_colliding += 1;
+                return None;
+            }
+            self.waypoints.truncate(1);
             for i in 1..=k {
                 match self.space.interpolate(from, to, i as f64 / k as f64) {
                     Target::Joints(w) => self.waypoints.push(w),
                     Target::Pose { .. } => unreachable!("a joint target interpolates in joints"),
                 }
             }
-            if !self.polyline_free(true) {
-                self.stats.edges_colliding += 1;
-                return None;
-            }
+            self.remember_proven();
             out.extend_from_slice(&self.waypoints[1..]);
             return Some(self.state_from_q(&q[..dof]));
         }
@@ -361,7 +362,7 @@ impl<'a> Motion<'a> {
             self.stats.joint_fallbacks += 1;
             prev = st;
         }
-        if !self.polyline_free(false) {
+        if !self.polyline_free() {
             self.stats.edges_colliding += 1;
             return None;
         }
@@ -397,29 +398,20 @@ impl<'a> Motion<'a> {
         self.refine(from, to, mid, s1, &m, depth + 1)
     }
 
-    /// [`Self::advance_along_polyline`], remembering the segments it proves free. With
-    /// `straight`, the waypoints lie on the segment from the first to the last (to rounding),
-    /// and that one segment is advanced along: one walk step instead of one per waypoint.
-    fn polyline_free(&mut self, straight: bool) -> bool {
-        let free = if straight && self.waypoints.len() > 2 {
-            let mut line = std::mem::take(&mut self.line);
-            line.clear();
-            line.extend([self.waypoints[0], self.waypoints[self.waypoints.len() - 1]]);
-            std::mem::swap(&mut self.waypoints, &mut line);
-            let free = self.advance_along_polyline();
-            std::mem::swap(&mut self.waypoints, &mut line);
-            self.line = line;
-            free
-        } else {
-            self.advance_along_polyline()
-        };
-        if !free {
+    /// [`Self::advance_along_polyline`], remembering the segments it proves free.
+    fn polyline_free(&mut self) -> bool {
+        if !self.advance_along_polyline() {
             return false;
         }
+        self.remember_proven();
+        true
+    }
+
+    /// Records every segment of `waypoints` as proven free (`proven_path_free`).
+    fn remember_proven(&mut self) {
         for w in self.waypoints.windows(2) {
             self.proven.insert(segment_key(&w[0], &w[1]));
         }
-        true
     }
 
     /// Checks the joint polyline in `self.waypoints` (its first point is known valid):
@@ -674,7 +666,7 @@ impl<'a> Motion<'a> {
         }
         self.waypoints.clear();
         self.waypoints.extend_from_slice(path);
-        path.len() < 2 || self.polyline_free(false)
+        path.len() < 2 || self.polyline_free()
     }
 }
 
