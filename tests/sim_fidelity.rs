@@ -138,7 +138,7 @@ fn planner_free_is_physics_free_on_20k_random_configurations_per_step_base() {
                 sim.set_configuration(&q).unwrap();
                 sim.step(&q, &zero).unwrap();
                 let contact = !sim.contacts_this_step().is_empty();
-                let negative = sim.clearance().min <= 0.0;
+                let negative = sim.clearance() <= 0.0;
                 n_contact += contact as usize;
                 n_negative += negative as usize;
                 let physics = contact || negative;
@@ -152,7 +152,7 @@ fn planner_free_is_physics_free_on_20k_random_configurations_per_step_base() {
                             "{name} base {base:?}@{fh}: planner free, physics not at {q:?}: {:?}, \
                              clearance {}",
                             sim.contacts_this_step(),
-                            sim.clearance().min
+                            sim.clearance()
                         );
                     }
                     (true, false) => conservative += 1,

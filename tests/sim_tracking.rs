@@ -89,3 +89,42 @@ fn climbot6d_held_under_gravity_tracks_within_2mm_for_either_base() {
         assert!(pos < 2e-3, "{base:?}: {pos}");
     }
 }
+
+#[test]
+fn planned_swing_pose_matches_rapiers_kinematics_and_the_robot_fk_for_random_q() {
+    use rand::{Rng, SeedableRng};
+    let world = world();
+    let frame = world.footholds[0].frame;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut worst: f64 = 0.0;
+    for name in ["climbot5d", "climbot6d"] {
+        let robot = Robot::builtin(name).unwrap();
+        for base in [Gripper::G1, Gripper::G2] {
+            let mut sim = Simulation::new(&robot, &world, base, 0, &SimConfig::default()).unwrap();
+            for _ in 0..50 {
+                let q: Vec<f64> = robot
+                    .joints
+                    .iter()
+                    .map(|j| rng.gen_range(j.lower..j.upper))
+                    .collect();
+                // Set kinematically: rapier's multibody FK places the bodies.
+                sim.set_configuration(&q).unwrap();
+                let planned = sim.swing_grasp_pose_at(&q).unwrap();
+                let (dp, da) = verify::pose_error(&sim.swing_grasp_pose(), &planned);
+                let swing = robot.grasp_link(base.other());
+                let fk = frame * robot.link_poses(base, &q)[swing];
+                let (fp, fa) = verify::pose_error(&fk, &planned);
+                worst = worst.max(dp).max(fp);
+                assert!(
+                    dp < 2e-5 && da < 1e-4,
+                    "{name} {base:?} {q:?}: {dp} m {da} rad"
+                );
+                assert!(
+                    fp < 1e-9 && fa < 1e-9,
+                    "{name} {base:?} {q:?}: {fp} m {fa} rad"
+                );
+            }
+        }
+    }
+    println!("worst planned-pose difference {worst:.2e} m");
+}

@@ -189,11 +189,19 @@ fn print_report(r: &VerifyReport) {
         .per_pole
         .iter()
         .min_by(|a, b| a.min_m.total_cmp(&b.min_m));
+    // At or above the margin a minimum is a lower bound.
+    let mm = |m: f64| {
+        if m >= r.clearance.exact_below_m {
+            format!("≥ {:.1} mm", r.clearance.exact_below_m * 1e3)
+        } else {
+            format!("{:.1} mm", m * 1e3)
+        }
+    };
     println!(
-        "  clearance: min {:.1} mm{}; near misses {} (min gap {})",
-        r.clearance.min_m * 1e3,
+        "  clearance: min {}{}; near misses {} (min gap {})",
+        mm(r.clearance.min_m),
         worst_pole
-            .map(|p| format!(" (closest pole {} at {:.1} mm)", p.name, p.min_m * 1e3))
+            .map(|p| format!(" (closest pole {} at {})", p.name, mm(p.min_m)))
             .unwrap_or_default(),
         r.near_misses.len(),
         r.near_miss_min_gap_m

@@ -4,7 +4,9 @@
 //! lower the minimum clearance of its link or pole over the run so far, below the margin.
 //! Elsewhere a lower bound stands in: the pair's last value minus how far its shapes can have
 //! moved since, or the AABB gap; and a pair that has barely moved since its last exact query
-//! gets that distance minus the motion (temporal coherence, within a tolerance).
+//! gets that distance minus the motion (temporal coherence, within a tolerance). A body's
+//! clusters beyond the margin are bounded as one, so each query looks only at the few
+//! within it.
 
 use rapier3d::parry::bounding_volume::Aabb;
 use rapier3d::parry::query;
@@ -45,6 +47,15 @@ struct Cluster {
     range: std::ops::Range<usize>,
 }
 
+/// The clusters of one robot body against the poles, or against the other bodies,
+/// `clusters[range]`: those far from the body are bounded as one.
+struct Group {
+    body: usize,
+    /// Against bodies: their travel counts too, bounded by the summed travel of all bodies.
+    links: bool,
+    range: std::ops::Range<usize>,
+}
+
 /// The last exact distance of a pair and the pose of robot collider `a` in the frame of the
 /// other side at that moment.
 #[derive(Clone, Copy)]
@@ -53,7 +64,7 @@ struct Exact {
     relative: Pose,
 }
 
-/// A pair's last value (exact or a lower bound) and the summed travel of its colliders at
+/// A pair's last value (exact or a lower bound) and the summed travel of its bodies at
 /// that moment (bound −∞: never measured).
 #[derive(Clone, Copy)]
 struct Last {
@@ -70,16 +81,18 @@ const UNKNOWN: Last = Last {
 #[derive(Default)]
 struct State {
     bodies: Vec<Pose>,
-    poses: Vec<Pose>,
-    /// Robot collider poses of the previous query.
-    previous: Vec<Pose>,
-    /// Per robot collider: the sum of its motion bounds over the queries so far, metres.
-    travel: Vec<f64>,
-    /// The same per robot body, from its bounding sphere.
+    /// Per robot body: its pose at the previous query and the sum of its motion bounds (from
+    /// its bounding sphere, so they bound every collider of the body) over the queries so far.
     body_previous: Vec<Pose>,
     body_travel: Vec<f64>,
     cluster_last: Vec<Last>,
-    aabbs: Vec<Option<Aabb>>,
+    /// Per group: the clusters looked at each query, and the bound of the others.
+    group_near: Vec<Vec<usize>>,
+    group_far: Vec<Last>,
+    /// The buffer a group's near list is sorted into.
+    spare_near: Vec<usize>,
+    /// Robot collider world poses and AABBs of this query, made when first needed.
+    placed: Vec<Option<(Pose, Aabb)>>,
     exact: Vec<Option<Exact>>,
     last: Vec<Last>,
     /// Minimum clearance per body and per pole over the queries since the last reset.
@@ -100,25 +113,22 @@ pub struct ClearanceModel {
     /// Sorted by cluster.
     pairs: Vec<Pair>,
     clusters: Vec<Cluster>,
+    groups: Vec<Group>,
     /// Bounding sphere of each body's colliders, in the body frame.
     body_spheres: Vec<(Vector, f32)>,
-    n_bodies: usize,
     margin: f32,
     tolerance: f32,
     state: RefCell<State>,
 }
 
-/// Minimum signed clearances of one configuration, metres (negative: penetration depth):
-/// lower bounds, exact where ≤ 0 and where they set a new minimum of the run below the
-/// margin (so the minima over the run are exact below the margin, within the tolerance).
+/// Minimum signed clearances over a run, metres (negative: penetration depth): exact below
+/// the margin (within the tolerance), lower bounds above it.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct StepClearance {
+pub struct RunClearance {
     /// Per robot body: min over poles and non-adjacent links.
     pub per_body: Vec<f64>,
     /// Per pole: min over robot bodies.
     pub per_pole: Vec<f64>,
-    /// Min over everything (+∞ when there is nothing to measure).
-    pub min: f64,
 }
 
 impl ClearanceModel {
@@ -174,6 +184,18 @@ impl ClearanceModel {
                 }),
             }
         }
+        let mut groups: Vec<Group> = Vec::new();
+        for (ci, c) in clusters.iter().enumerate() {
+            let links = matches!(c.other, Side::Body(_));
+            match groups.last_mut() {
+                Some(g) if g.body == c.body_a && g.links == links => g.range.end = ci + 1,
+                _ => groups.push(Group {
+                    body: c.body_a,
+                    links,
+                    range: ci..ci + 1,
+                }),
+            }
+        }
         let pole_aabbs = poles.iter().map(|(_, s, p)| s.compute_aabb(p)).collect();
         let spheres: Vec<(Vector, f32)> = robot
             .iter()
@@ -201,9 +223,10 @@ impl ClearanceModel {
             })
             .collect();
         let state = State {
-            travel: vec![0.0; robot.len()],
             body_travel: vec![0.0; n_bodies],
             cluster_last: vec![UNKNOWN; clusters.len()],
+            group_near: vec![Vec::new(); groups.len()],
+            group_far: vec![UNKNOWN; groups.len()],
             exact: vec![None; pairs.len()],
             last: vec![UNKNOWN; pairs.len()],
             run_body: vec![f64::INFINITY; adjacent.len()],
@@ -217,8 +240,8 @@ impl ClearanceModel {
             pole_aabbs,
             pairs,
             clusters,
+            groups,
             body_spheres,
-            n_bodies,
             margin: margin as f32,
             tolerance: 0.0,
             state: RefCell::new(state),
@@ -244,155 +267,218 @@ impl ClearanceModel {
         s.run_pole.fill(f64::INFINITY);
     }
 
-    /// Clearances with the robot bodies at `body_poses` (world). A pair gets a lower bound —
-    /// its last value minus how far both colliders can have travelled since, else its AABB
-    /// gap — when that bound exceeds the margin, or is positive and not below the minima of
-    /// the run so far of its link and of its pole or other link. Otherwise it gets its exact
-    /// signed distance or, when collider `a` has moved by at most the tolerance relative to
-    /// the other side since the pair's last exact query and the bound stays above the
-    /// tolerance, that distance minus the motion bound (never above the exact one).
-    pub fn compute(&self, body_poses: &[Pose]) -> StepClearance {
-        let mut out = StepClearance::default();
-        self.compute_into(body_poses.iter().copied(), &mut out);
+    /// The minimum clearance with the robot bodies at `body_poses` (world): a lower bound,
+    /// exact where ≤ 0 (+∞ when there is nothing to measure). A pair gets a lower bound — its
+    /// last value minus how far its bodies can have travelled since, else its AABB gap — when
+    /// that bound exceeds the margin, or is positive and not below the minima of the run so
+    /// far of its link and of its pole or other link. Otherwise it gets its exact signed
+    /// distance or, when collider `a` has moved by at most the tolerance relative to the other
+    /// side since the pair's last exact query and the bound stays above the tolerance, that
+    /// distance minus the motion bound (never above the exact one). No allocation once warm.
+    pub fn compute(&self, body_poses: impl IntoIterator<Item = Pose>) -> f64 {
+        let mut guard = self.state.borrow_mut();
+        let s = &mut *guard;
+        s.bodies.clear();
+        s.bodies.extend(body_poses);
+        if s.body_previous.len() == s.bodies.len() {
+            for (k, (from, to)) in s.body_previous.iter().zip(&s.bodies).enumerate() {
+                s.body_travel[k] += motion_bound(from, to, self.body_spheres[k]) as f64;
+            }
+        }
+        s.body_previous.clone_from(&s.bodies);
+        s.placed.clear();
+        s.placed.resize(self.robot.len(), None);
+        let margin = self.margin as f64;
+        let all_travel: f64 = s.body_travel.iter().sum();
+        // Over the clusters looked at and the far bounds of the others.
+        let mut min = f64::INFINITY;
+        for (gi, group) in self.groups.iter().enumerate() {
+            let travelled = if group.links {
+                all_travel
+            } else {
+                s.body_travel[group.body]
+            };
+            let far = s.group_far[gi];
+            let far_lb = far.bound - (travelled - far.travel);
+            if far_lb > margin {
+                min = min.min(far_lb);
+                let near = std::mem::take(&mut s.group_near[gi]);
+                for &ci in &near {
+                    min = min.min(self.cluster(ci, false, s));
+                }
+                s.group_near[gi] = near;
+            } else {
+                // Sort the group again into the clusters within the margin, looked at each
+                // query, and the rest, bounded as one until that bound falls to the margin
+                // (callgrind on verify paper-5d S1: 4.3 k instructions per query against 21 k
+                // without groups; any slack above the margin did worse).
+                let was_near = std::mem::take(&mut s.group_near[gi]);
+                let mut near = std::mem::take(&mut s.spare_near);
+                near.clear();
+                let mut far_best = f64::INFINITY;
+                for ci in group.range.clone() {
+                    // `was_near` is sorted: it was filled in this order.
+                    let d = self.cluster(ci, was_near.binary_search(&ci).is_err(), s);
+                    min = min.min(d);
+                    if d <= margin {
+                        near.push(ci);
+                    } else {
+                        far_best = far_best.min(d);
+                    }
+                }
+                s.group_near[gi] = near;
+                s.spare_near = was_near;
+                s.group_far[gi] = Last {
+                    bound: far_best,
+                    travel: travelled,
+                };
+            }
+        }
+        min
+    }
+
+    /// The minima per body and per pole over the queries since [`Self::reset_minima`]. A
+    /// cluster bounded with its group's far bound since its last value was above the margin
+    /// all that time, and above that value minus the travel since.
+    pub fn run_minima(&self) -> RunClearance {
+        let s = self.state.borrow();
+        let mut out = RunClearance {
+            per_body: s.run_body.clone(),
+            per_pole: s.run_pole.clone(),
+        };
+        let margin = self.margin as f64;
+        for (gi, group) in self.groups.iter().enumerate() {
+            for ci in group.range.clone() {
+                if s.group_near[gi].binary_search(&ci).is_ok() {
+                    continue;
+                }
+                let c = &self.clusters[ci];
+                let lb = s.cluster_last[ci].bound
+                    - (self.travelled(c, &s.body_travel) - s.cluster_last[ci].travel);
+                let other = match c.other {
+                    Side::Pole(p) => &mut out.per_pole[p],
+                    Side::Body(b) => &mut out.per_body[b],
+                };
+                *other = other.min(lb.max(margin));
+                out.per_body[c.body_a] = out.per_body[c.body_a].min(lb.max(margin));
+            }
+        }
         out
     }
 
-    /// [`Self::compute`] into `out`, with the body poses from an iterator (no allocation once
-    /// `out` has its size).
-    pub fn compute_into(&self, body_poses: impl Iterator<Item = Pose>, out: &mut StepClearance) {
-        let mut guard = self.state.borrow_mut();
-        let State {
-            bodies,
-            poses,
-            previous,
-            travel,
-            body_previous,
-            body_travel,
-            cluster_last,
-            aabbs,
-            exact,
-            last,
-            run_body,
-            run_pole,
-            exact_queries,
-        } = &mut *guard;
-        bodies.clear();
-        bodies.extend(body_poses);
-        poses.clear();
-        poses.extend(self.robot.iter().map(|(k, _, l)| bodies[*k] * *l));
-        if previous.len() == poses.len() {
-            for (i, (from, to)) in previous.iter().zip(poses.iter()).enumerate() {
-                travel[i] += motion_bound(from, to, self.spheres[i]) as f64;
-            }
+    /// The travel bound of a cluster's two sides so far.
+    fn travelled(&self, c: &Cluster, body_travel: &[f64]) -> f64 {
+        match c.other {
+            Side::Pole(_) => body_travel[c.body_a],
+            Side::Body(b) => body_travel[c.body_a] + body_travel[b],
         }
-        previous.clone_from(poses);
-        if body_previous.len() == bodies.len() {
-            for (k, (from, to)) in body_previous.iter().zip(bodies.iter()).enumerate() {
-                body_travel[k] += motion_bound(from, to, self.body_spheres[k]) as f64;
-            }
-        }
-        body_previous.clone_from(bodies);
-        aabbs.clear();
-        aabbs.resize(poses.len(), None);
-        let StepClearance {
-            per_body, per_pole, ..
-        } = out;
-        per_body.clear();
-        per_body.resize(self.n_bodies, f64::INFINITY);
-        per_pole.clear();
-        per_pole.resize(self.poles.len(), f64::INFINITY);
+    }
+
+    /// The value of cluster `ci`: its last value minus the travel since, when that is neither
+    /// a possible contact nor a possible new minimum of the run, else the minimum over its
+    /// pairs (each bounded the same way before an AABB gap or an exact query). Folded into
+    /// the run minima; for a cluster `was_far` (bounded with its group's far bound since its
+    /// last value), so is the bound it has now, which held all that time, kept at the margin
+    /// (which that far bound exceeded) so that exact minima below it stay exact.
+    fn cluster(&self, ci: usize, was_far: bool, s: &mut State) -> f64 {
+        let cluster = &self.clusters[ci];
         let margin = self.margin as f64;
-        for (ci, cluster) in self.clusters.iter().enumerate() {
-            let body_a = cluster.body_a;
-            let (run_other, travelled) = match cluster.other {
-                Side::Pole(p) => (run_pole[p], body_travel[body_a]),
-                Side::Body(b) => (run_body[b], body_travel[body_a] + body_travel[b]),
-            };
-            let run_own = run_body[body_a];
-            // Neither a possible contact nor a possible new minimum of the run.
-            let skip = |lb: f64, best: f64| {
-                lb > margin || (lb > 0.0 && lb >= run_other.min(best) && lb >= run_own.min(best))
-            };
-            let lb = cluster_last[ci].bound - (travelled - cluster_last[ci].travel);
-            let d = if skip(lb, f64::INFINITY) {
-                lb
-            } else {
-                let mut best = f64::INFINITY;
-                for k in cluster.range.clone() {
-                    let pair = self.pairs[k];
-                    let (a, pair_travelled) = match pair {
-                        Pair::Pole { a, .. } => (a, travel[a]),
-                        Pair::Link { a, b, .. } => (a, travel[a] + travel[b]),
-                    };
-                    let lb = last[k].bound - (pair_travelled - last[k].travel);
-                    let d = if skip(lb, best) {
-                        lb
-                    } else {
-                        let mut aabb = |i: usize| {
-                            *aabbs[i]
-                                .get_or_insert_with(|| world_aabb(&*self.robot[i].1, &poses[i]))
-                        };
-                        let aabb_a = aabb(a);
-                        let (shape_b, pose_b, aabb_b) = match pair {
-                            Pair::Pole { pole, .. } => {
-                                let (_, s, p) = &self.poles[pole];
-                                (s, p, self.pole_aabbs[pole])
-                            }
-                            Pair::Link { b, .. } => (&self.robot[b].1, &poses[b], aabb(b)),
-                        };
-                        let gap = aabb_gap(&aabb_a, &aabb_b) as f64;
-                        let d = if skip(gap, best) {
-                            gap
-                        } else {
-                            let cached = &mut exact[k];
-                            let relative = pose_b.inv_mul(&poses[a]);
-                            let bound = cached.and_then(|c| {
-                                let moved = motion_bound(&c.relative, &relative, self.spheres[a]);
-                                let lb = c.distance - moved;
-                                (moved <= self.tolerance && lb > self.tolerance).then_some(lb)
-                            });
-                            match bound {
-                                Some(lb) => (lb as f64).max(gap),
-                                None => {
-                                    *exact_queries += 1;
-                                    let d = signed_distance(
-                                        &poses[a],
-                                        &*self.robot[a].1,
-                                        pose_b,
-                                        &**shape_b,
-                                    );
-                                    *cached = Some(Exact {
-                                        distance: d as f32,
-                                        relative,
-                                    });
-                                    d
-                                }
-                            }
-                        };
-                        last[k] = Last {
-                            bound: d,
-                            travel: pair_travelled,
-                        };
-                        d
-                    };
-                    best = best.min(d);
-                }
-                cluster_last[ci] = Last {
-                    bound: best,
-                    travel: travelled,
+        let body_a = cluster.body_a;
+        let travelled = self.travelled(cluster, &s.body_travel);
+        let run_other = match cluster.other {
+            Side::Pole(p) => s.run_pole[p],
+            Side::Body(b) => s.run_body[b],
+        };
+        let run_own = s.run_body[body_a];
+        // Neither a possible contact nor a possible new minimum of the run.
+        let skip = |lb: f64, best: f64| {
+            lb > margin || (lb > 0.0 && lb >= run_other.min(best) && lb >= run_own.min(best))
+        };
+        let lb = s.cluster_last[ci].bound - (travelled - s.cluster_last[ci].travel);
+        let d = if skip(lb, f64::INFINITY) {
+            lb
+        } else {
+            let mut best = f64::INFINITY;
+            for k in cluster.range.clone() {
+                let pair = self.pairs[k];
+                let a = match pair {
+                    Pair::Pole { a, .. } | Pair::Link { a, .. } => a,
                 };
-                best
+                let lb = s.last[k].bound - (travelled - s.last[k].travel);
+                let d = if skip(lb, best) {
+                    lb
+                } else {
+                    let (bodies, placed) = (&s.bodies, &mut s.placed);
+                    let mut place = |i: usize| {
+                        *placed[i].get_or_insert_with(|| {
+                            let (body, shape, local) = &self.robot[i];
+                            let pose = bodies[*body] * *local;
+                            (pose, world_aabb(&**shape, &pose))
+                        })
+                    };
+                    let (pose_a, aabb_a) = place(a);
+                    let (shape_b, (pose_b, aabb_b)) = match pair {
+                        Pair::Pole { pole, .. } => {
+                            let (_, s, p) = &self.poles[pole];
+                            (s, (*p, self.pole_aabbs[pole]))
+                        }
+                        Pair::Link { b, .. } => (&self.robot[b].1, place(b)),
+                    };
+                    let gap = aabb_gap(&aabb_a, &aabb_b) as f64;
+                    let d = if skip(gap, best) {
+                        gap
+                    } else {
+                        let cached = &mut s.exact[k];
+                        let relative = pose_b.inv_mul(&pose_a);
+                        let bound = cached.and_then(|c| {
+                            let moved = motion_bound(&c.relative, &relative, self.spheres[a]);
+                            let lb = c.distance - moved;
+                            (moved <= self.tolerance && lb > self.tolerance).then_some(lb)
+                        });
+                        match bound {
+                            Some(lb) => (lb as f64).max(gap),
+                            None => {
+                                s.exact_queries += 1;
+                                let d = signed_distance(
+                                    &pose_a,
+                                    &*self.robot[a].1,
+                                    &pose_b,
+                                    &**shape_b,
+                                );
+                                *cached = Some(Exact {
+                                    distance: d as f32,
+                                    relative,
+                                });
+                                d
+                            }
+                        }
+                    };
+                    s.last[k] = Last {
+                        bound: d,
+                        travel: travelled,
+                    };
+                    d
+                };
+                best = best.min(d);
+            }
+            s.cluster_last[ci] = Last {
+                bound: best,
+                travel: travelled,
             };
-            let (other, run_other) = match cluster.other {
-                Side::Pole(p) => (&mut per_pole[p], &mut run_pole[p]),
-                Side::Body(b) => (&mut per_body[b], &mut run_body[b]),
-            };
-            *other = other.min(d);
-            *run_other = run_other.min(d);
-            per_body[body_a] = per_body[body_a].min(d);
-            run_body[body_a] = run_body[body_a].min(d);
-        }
-        out.min = out.per_body.iter().copied().fold(f64::INFINITY, f64::min);
+            best
+        };
+        let folded = if was_far && lb > f64::NEG_INFINITY {
+            d.min(lb.max(margin))
+        } else {
+            d
+        };
+        let run_other = match cluster.other {
+            Side::Pole(p) => &mut s.run_pole[p],
+            Side::Body(b) => &mut s.run_body[b],
+        };
+        *run_other = run_other.min(folded);
+        s.run_body[body_a] = s.run_body[body_a].min(folded);
+        d
     }
 }
 
@@ -541,7 +627,7 @@ mod tests {
                 Vector::new(0.0, 0.0, 3.2 * u),
             );
             let body_poses = [Pose::IDENTITY, body1];
-            let got = model.compute(&body_poses);
+            let got = model.compute(body_poses);
             // Brute force: every pair, exact.
             let pose = |k: usize| body_poses[robot[k].0] * robot[k].2;
             let mut per_body = [f64::INFINITY; 2];
@@ -557,27 +643,28 @@ mod tests {
                 let d = signed_distance(&pose(0), &*robot[0].1, &pose(k), &*robot[k].1);
                 per_body = [per_body[0].min(d), per_body[1].min(d)];
             }
-            let brute = per_body.iter().chain(&per_pole);
-            let model = got.per_body.iter().chain(&got.per_pole);
-            for (k, (x, y)) in brute.zip(model).enumerate() {
-                worst_above = worst_above.max(y - x);
+            let brute_min = per_body[0].min(per_body[1]);
+            worst_above = worst_above.max(got - brute_min);
+            assert_eq!(brute_min <= 0.0, got <= 0.0, "step {i}: {got}");
+            for (k, x) in per_body.iter().chain(&per_pole).enumerate() {
                 run_brute[k] = run_brute[k].min(*x);
-                run_got[k] = run_got[k].min(*y);
             }
-            for (x, y) in run_brute.iter().zip(&run_got) {
-                if *x < margin {
+            let run = model.run_minima();
+            for (k, y) in run.per_body.iter().chain(&run.per_pole).enumerate() {
+                let x = run_brute[k];
+                worst_above = worst_above.max(y - x);
+                if x < margin {
                     worst_below = worst_below.max(x - y);
                 } else if *y < margin - 1e-6 {
                     far_below_margin += 1;
                 }
+                run_got[k] = *y;
             }
-            let brute_min = per_body[0].min(per_body[1]);
-            assert_eq!(brute_min <= 0.0, got.min <= 0.0, "step {i}: {got:?}");
         }
         let pair_queries = n * 8;
         println!(
             "exact queries {} of {pair_queries} pair evaluations; run minima {run_brute:?}, \
-             worst {worst_below:.2e} m below them, steps {worst_above:.2e} m above",
+             reported {run_got:?}: worst {worst_below:.2e} m below them, {worst_above:.2e} m above",
             model.exact_queries()
         );
         assert!(worst_above <= 1e-6, "{worst_above}");

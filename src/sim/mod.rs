@@ -14,7 +14,7 @@ pub mod model;
 pub mod scene;
 pub mod verify;
 
-pub use clearance::StepClearance;
+pub use clearance::RunClearance;
 pub use contacts::{Contact, NearMiss, Other};
 pub use scene::{PoleGeom, PoleSection, SimModel, Simulation};
 pub use verify::{StepFrame, VerifyReport, verify_samples, verify_samples_with, verify_step};

@@ -2,10 +2,10 @@
 //! world with its grasp frame on the base foothold), every pole a fixed collider of its true
 //! shape, joint-position motors bounded by the URDF effort, and the per-step contact reading.
 
-use super::clearance::{ClearanceModel, StepClearance};
+use super::clearance::{ClearanceModel, RunClearance};
 use super::contacts::{Contact, EventLog, NearMiss, Other, Owner, classify};
 use super::convert::{to_isometry, to_pose};
-use super::model::UrdfTree;
+use super::model::{LinkChain, UrdfTree};
 use super::{SimConfig, SimError};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
@@ -112,6 +112,10 @@ pub struct Simulation {
     links: Vec<(usize, Isometry3<f64>)>,
     link_names: Vec<String>,
     swing_link: usize,
+    /// World pose of the root link, and the chain to the swinging gripper's body: the URDF
+    /// model's swing pose at a planned q.
+    root_world: Isometry3<f64>,
+    swing_chain: LinkChain,
     pub(crate) poles: Vec<String>,
     owners: HashMap<ColliderHandle, Owner>,
     /// `adjacent[a][b]` over body groups.
@@ -352,6 +356,11 @@ impl Simulation {
             .iter()
             .position(|n| n == &model.swing_grasp_link)
             .ok_or_else(|| SimError::Model(format!("no link `{}`", model.swing_grasp_link)))?;
+        let swing_chain = LinkChain::new(
+            &model.urdf,
+            body_links[links[swing_link].0],
+            &model.joint_names,
+        )?;
 
         let mut adjacent = vec![vec![false; bodies.len()]; bodies.len()];
         for (a, row) in adjacent.iter_mut().enumerate() {
@@ -382,6 +391,8 @@ impl Simulation {
             links,
             link_names: model.link_names.clone(),
             swing_link,
+            root_world,
+            swing_chain,
             poles: poles.iter().map(|p| p.id.clone()).collect(),
             owners,
             adjacent,
@@ -639,28 +650,10 @@ impl Simulation {
         to_isometry(self.pipeline.bodies[self.bodies[*k].handle].position()) * off
     }
 
-    /// The swinging grasp frame the URDF model puts at `q` with the base where it is now:
-    /// rapier's own forward kinematics of the multibody with displacement q − q_now.
+    /// The swinging grasp frame the URDF model puts at `q` (the base is fixed).
     pub fn swing_grasp_pose_at(&self, q: &[f64]) -> Result<Isometry3<f64>, SimError> {
         self.check_len(q)?;
-        let mb = self.multibody();
-        let mut disp = vec![0.0f32; mb.ndofs()];
-        for (slot, qj) in self.joints.iter().zip(q) {
-            let now = mb
-                .link(slot.link_id)
-                .map_or(0.0, |l| l.joint().coords()[3] as f64);
-            disp[slot.assembly_id] = (qj - now) as f32;
-        }
-        let (k, off) = &self.links[self.swing_link];
-        let link_id = self
-            .pipeline
-            .multibody_joints
-            .rigid_body_link(self.bodies[*k].handle)
-            .map(|l| l.id)
-            .ok_or_else(|| SimError::Model("the swing gripper is not in the multibody".into()))?;
-        let pose =
-            mb.forward_kinematics_single_link(&self.pipeline.bodies, link_id, Some(&disp), None);
-        Ok(to_isometry(&pose) * off)
+        Ok(self.root_world * self.swing_chain.pose(q) * self.links[self.swing_link].1)
     }
 
     /// Contacts (penetrating or force-carrying) found by the last step.
@@ -678,26 +671,23 @@ impl Simulation {
         self.started_events
     }
 
-    /// Parry clearances between the URDF collision shapes and the poles at the current poses
-    /// (non-adjacent link pairs and link–pole pairs; the held pair excluded): exact where ≤ 0
-    /// or a new minimum since [`Self::reset_clearance_minima`], else lower bounds.
-    pub fn clearance(&self) -> StepClearance {
-        let mut out = StepClearance::default();
-        self.clearance_into(&mut out);
-        out
-    }
-
-    /// [`Self::clearance`] into `out` (no allocation once `out` has its size).
-    pub fn clearance_into(&self, out: &mut StepClearance) {
+    /// The minimum parry clearance between the URDF collision shapes and the poles at the
+    /// current poses (non-adjacent link pairs and link–pole pairs; the held pair excluded): a
+    /// lower bound, exact where ≤ 0 (see [`ClearanceModel::compute`]).
+    pub fn clearance(&self) -> f64 {
         let bodies = &self.pipeline.bodies;
-        self.clearance.compute_into(
-            self.bodies.iter().map(|b| *bodies[b.handle].position()),
-            out,
-        );
+        self.clearance
+            .compute(self.bodies.iter().map(|b| *bodies[b.handle].position()))
     }
 
-    /// Starts a new run of [`Self::clearance`] queries (see [`StepClearance`]): the minima
-    /// that decide which pairs need exact distances are forgotten.
+    /// Per body and per pole, the minimum of [`Self::clearance`] queries since
+    /// [`Self::reset_clearance_minima`]: exact below the clearance margin, else lower bounds.
+    pub fn clearance_run_minima(&self) -> RunClearance {
+        self.clearance.run_minima()
+    }
+
+    /// Starts a new run of [`Self::clearance`] queries: the minima that decide which pairs
+    /// need exact distances are forgotten.
     pub fn reset_clearance_minima(&self) {
         self.clearance.reset_minima();
     }
@@ -708,12 +698,12 @@ impl Simulation {
         self.clearance.exact_queries()
     }
 
-    /// Body names, in the order of [`StepClearance::per_body`].
+    /// Body names, in the order of [`RunClearance::per_body`].
     pub fn body_names(&self) -> Vec<String> {
         self.bodies.iter().map(|b| b.name.clone()).collect()
     }
 
-    /// Pole ids, in the order of [`StepClearance::per_pole`].
+    /// Pole ids, in the order of [`RunClearance::per_pole`].
     pub fn pole_ids(&self) -> &[String] {
         &self.poles
     }

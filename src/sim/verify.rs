@@ -1,7 +1,6 @@
 //! Executing one plan step in the simulation and judging it: contacts, the per-step
 //! cross-check against the planner's verdict, tracking errors, exact clearances, speed.
 
-use super::clearance::StepClearance;
 use super::contacts::{Contact, NearMiss, Other};
 use super::scene::Simulation;
 use super::{SimConfig, SimError};
@@ -26,7 +25,8 @@ pub struct StepFrame<'a> {
     pub q: &'a [f64],
     pub contacts: &'a [Contact],
     pub near_misses: &'a [NearMiss],
-    pub clearance: &'a StepClearance,
+    /// Minimum parry clearance at this step, metres: a lower bound, exact where ≤ 0.
+    pub clearance_m: f64,
     /// The planner's checker says the simulated configuration `q` collides.
     pub planner_in_collision: bool,
     /// The plan has ended and the final configuration is being held.
@@ -109,10 +109,12 @@ pub struct NamedClearance {
     pub min_m: f64,
 }
 
-/// Minimum parry clearances over the run (exact below the margin, else lower bounds).
+/// Minimum parry clearances over the run: exact below `exact_below_m` (the clearance
+/// margin), lower bounds at or above it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ClearanceReport {
     pub min_m: f64,
+    pub exact_below_m: f64,
     pub per_link: Vec<NamedClearance>,
     pub per_pole: Vec<NamedClearance>,
 }
@@ -234,13 +236,9 @@ pub fn verify_samples_with(
     let mut cross = CrossCheck::default();
     let mut contacts: BTreeMap<(String, Other), ContactSummary> = BTreeMap::new();
     let mut near: BTreeMap<(String, Other), NearMissSummary> = BTreeMap::new();
-    let body_names = sim.body_names();
-    let mut per_body = vec![f64::INFINITY; body_names.len()];
-    let mut per_pole = vec![f64::INFINITY; sim.pole_ids().len()];
     let mut any_penetration = false;
 
     let (mut q_t, mut qd_t, mut q) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; dof]);
-    let mut clearance = StepClearance::default();
     for k in 0..n_total {
         let time = (k + 1) as f64 * cfg.dt;
         plan_target_into(samples, t0 + time, &mut q_t, &mut qd_t);
@@ -258,16 +256,10 @@ pub fn verify_samples_with(
         tracking.max_grasp_position_error_m = tracking.max_grasp_position_error_m.max(dp);
         tracking.max_grasp_orientation_error_rad = tracking.max_grasp_orientation_error_rad.max(da);
 
-        sim.clearance_into(&mut clearance);
-        for (m, c) in per_body.iter_mut().zip(&clearance.per_body) {
-            *m = m.min(*c);
-        }
-        for (m, c) in per_pole.iter_mut().zip(&clearance.per_pole) {
-            *m = m.min(*c);
-        }
+        let clearance = sim.clearance();
         let step_contacts = sim.contacts_this_step();
-        let physics_collision = !step_contacts.is_empty() || clearance.min <= 0.0;
-        any_penetration |= clearance.min <= 0.0;
+        let physics_collision = !step_contacts.is_empty() || clearance <= 0.0;
+        any_penetration |= clearance <= 0.0;
         let planner = planner_in_collision(&q);
         match (planner, physics_collision) {
             (false, false) => cross.both_free += 1,
@@ -319,7 +311,7 @@ pub fn verify_samples_with(
                 q: &q,
                 contacts: sim.contacts_this_step(),
                 near_misses: sim.near_misses(),
-                clearance: &clearance,
+                clearance_m: clearance,
                 planner_in_collision: planner,
                 settling: k >= n_motion,
                 sim,
@@ -340,6 +332,7 @@ pub fn verify_samples_with(
         && cross.unsafe_steps == 0
         && dp <= cfg.final_position_tol
         && da <= cfg.final_orientation_tol;
+    let run = sim.clearance_run_minima();
     let named = |names: &[String], v: &[f64]| {
         names
             .iter()
@@ -360,9 +353,10 @@ pub fn verify_samples_with(
         cross_check: cross,
         tracking,
         clearance: ClearanceReport {
-            min_m: per_body.iter().copied().fold(f64::INFINITY, f64::min),
-            per_link: named(&body_names, &per_body),
-            per_pole: named(sim.pole_ids(), &per_pole),
+            min_m: run.per_body.iter().copied().fold(f64::INFINITY, f64::min),
+            exact_below_m: cfg.clearance_margin,
+            per_link: named(&sim.body_names(), &run.per_body),
+            per_pole: named(sim.pole_ids(), &run.per_pole),
         },
         steps: n_total,
         sim_time_s,
