@@ -127,6 +127,39 @@ fn verify_of_a_hand_made_plan_through_a_pole_fails_with_exit_1_and_bad_plans_exi
 }
 
 #[test]
+fn a_plan_sample_outside_a_joint_limit_fails_and_names_the_joint() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["plan", "paper-5d", "--step", "S1", "--out", "plan.json"];
+    assert_eq!(trussclimb(&args, dir.path()).status.code(), Some(0));
+    let text = std::fs::read_to_string(dir.path().join("plan.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let verify = |v: &serde_json::Value| {
+        std::fs::write(dir.path().join("p.json"), serde_json::to_string(v).unwrap()).unwrap();
+        let args = ["verify", "paper-5d", "--plan", "p.json", "--json"];
+        let out = trussclimb(&args, dir.path());
+        let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (out.status.code(), r["steps"][0].clone())
+    };
+    let (code, step) = verify(&v);
+    assert_eq!(code, Some(0), "{step}");
+    assert_eq!(step["joint_limit_violations"], serde_json::json!([]));
+    // Joint t1 (index 1 of i1 t1 t2 t3 i2) is limited to ±120° in climbot5d.urdf: one sample
+    // in the middle of the plan goes 1 mrad past the upper limit.
+    let samples = v["steps"][0]["samples"].as_array_mut().unwrap();
+    let mid = samples.len() / 2;
+    let t = samples[mid]["t"].as_f64().unwrap();
+    samples[mid]["q"][1] = serde_json::json!(120f64.to_radians() + 1e-3);
+    let (code, step) = verify(&v);
+    assert_eq!(code, Some(1), "{step}");
+    assert_eq!(step["pass"], serde_json::json!(false));
+    let violation = &step["joint_limit_violations"][0];
+    assert_eq!(violation["joint"], serde_json::json!("t1"));
+    assert_eq!(violation["samples"], serde_json::json!(1));
+    let t0 = v["steps"][0]["samples"][0]["t"].as_f64().unwrap();
+    assert!((violation["first_time"].as_f64().unwrap() - (t - t0)).abs() < 1e-12);
+}
+
+#[test]
 fn broken_urdfs_and_truncated_recordings_are_bad_input_with_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));

@@ -71,8 +71,9 @@ pub enum Command {
     /// Plan (or load --plan), execute in rapier physics, cross-check contacts, record MCAP, judge.
     ///
     /// Exit 0 when every step passes (zero contacts, zero UNSAFE planner/physics
-    /// disagreements, target reached within 2 mm and 1°), 1 when one fails or cannot be
-    /// planned, 2 on a malformed world or plan. Put it in CI as is.
+    /// disagreements, every plan sample within the URDF joint limits, target reached within
+    /// 2 mm and 1°), 1 when one fails or cannot be planned, 2 on a malformed world or plan.
+    /// Put it in CI as is.
     Verify {
         /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: paper-5d]
         world: Option<String>,

@@ -175,6 +175,17 @@ fn print_report(r: &VerifyReport) {
             c.max_depth_m * 1e3
         );
     }
+    for v in &r.joint_limit_violations {
+        println!(
+            "  JOINT LIMIT {}: {} plan samples outside [{:.2}°, {:.2}°], first at t = {:.3} s ({:.2}°)",
+            v.joint,
+            v.samples,
+            v.lower_rad.to_degrees(),
+            v.upper_rad.to_degrees(),
+            v.first_time,
+            v.first_q_rad.to_degrees()
+        );
+    }
     let t = &r.tracking;
     println!(
         "  tracking: max joint error {:.3}°, grasp {:.2} mm / {:.3}°; final {:.2} mm / {:.3}° (pass ≤ 2 mm, ≤ 1°)",

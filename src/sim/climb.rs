@@ -12,7 +12,7 @@
 //! Right after the switch the configuration is held for [`SWITCH_HOLD_S`] with contacts
 //! counted, the released gripper expected to stay on its foothold.
 
-use super::scene::Simulation;
+use super::scene::{JointLimits, Simulation};
 use super::verify::{StepFrame, VerifyReport, pose_error, verify_samples};
 use super::{SimConfig, SimError};
 use crate::plan::file::{PlanFile, PlanStep, Pose, Sample};
@@ -271,9 +271,11 @@ pub fn verify_climb<'a>(
                 .iter()
                 .zip(&q_new)
                 .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()));
+            // Simulated states become motor targets here, inside the joint limits: where the
+            // plan touches a limit the simulated joint can be past it by the tracking error.
             let hold_samples = [Sample {
                 t: 0.0,
-                q: q_end.clone(),
+                q: within_limits(&q_end, hold_sim.joint_limits()),
             }];
             let released = frame_of(legs[prev_index].base_foothold)?;
             let t0 = time;
@@ -291,7 +293,7 @@ pub fn verify_climb<'a>(
             let q_hold = hold_sim.joint_positions();
             sim.set_configuration(&q_hold)?;
             let (resume_jump_m, _, _) = max_jump(&hold_sim.link_poses(), &sim.link_poses());
-            samples[0].q = q_hold;
+            samples[0].q = within_limits(&q_hold, sim.joint_limits());
             let report = SwitchReport {
                 from_step: legs[prev_index].step.id.clone(),
                 to_step: leg.step.id.clone(),
@@ -360,4 +362,12 @@ pub fn verify_climb<'a>(
         switches,
         sim_time_s: time,
     })
+}
+
+/// `q` clamped into the joint limits.
+fn within_limits(q: &[f64], limits: &[JointLimits]) -> Vec<f64> {
+    q.iter()
+        .zip(limits)
+        .map(|(v, l)| v.clamp(l.lower, l.upper))
+        .collect()
 }

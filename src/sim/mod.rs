@@ -16,7 +16,7 @@ pub mod verify;
 
 pub use clearance::RunClearance;
 pub use contacts::{Contact, NearMiss, Other};
-pub use scene::{PoleGeom, PoleSection, SimModel, Simulation};
+pub use scene::{JointLimits, PoleGeom, PoleSection, SimModel, Simulation};
 pub use verify::{StepFrame, VerifyReport, verify_samples, verify_samples_with, verify_step};
 
 use crate::robot::Robot;

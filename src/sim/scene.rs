@@ -95,6 +95,14 @@ struct JointSlot {
     effort: f64,
 }
 
+/// A moving joint's URDF name and position limits (radians; ±∞ for a continuous joint).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointLimits {
+    pub name: String,
+    pub lower: f64,
+    pub upper: f64,
+}
+
 /// A rigid body of the robot (one per non-empty URDF link).
 pub(crate) struct BodySlot {
     pub name: String,
@@ -107,6 +115,7 @@ pub struct Simulation {
     pipeline: PhysicsWorld,
     mb_handle: MultibodyJointHandle,
     joints: Vec<JointSlot>,
+    limits: Vec<JointLimits>,
     pub(crate) bodies: Vec<BodySlot>,
     /// Per reported link: (body index, body frame → link frame).
     links: Vec<(usize, Isometry3<f64>)>,
@@ -156,6 +165,13 @@ impl Simulation {
             ..UrdfLoaderOptions::default()
         };
         let mut urdf_robot = UrdfRobot::from_robot(&model.urdf, options, Path::new("."));
+        // The joint limits are the plan's to keep: `verify` fails a plan with a sample outside
+        // them (see `JointLimits`). Within them rapier's limit constraints are inert but cost
+        // an LU solve per joint per step (callgrind, verify paper-5d/6d S1: −5 % instructions
+        // without them, the same tracking to the last digit).
+        for joint in &mut urdf_robot.joints {
+            joint.joint.limit_axes = JointAxesMask::empty();
+        }
         // Every body at its true zero-configuration world pose (rapier3d-urdf drops the
         // offset of a squeezed empty root, so the poses are set here, from the URDF).
         let body_links: Vec<usize> = urdf_robot.links.iter().map(|l| l.urdf_link_index).collect();
@@ -261,6 +277,7 @@ impl Simulation {
         }
 
         let mut joints = Vec::new();
+        let mut limits = Vec::new();
         let mut mb_handle = None;
         for name in &model.joint_names {
             let k = joint_info
@@ -293,6 +310,22 @@ impl Simulation {
                 link_id,
                 assembly_id: 0,
                 effort,
+            });
+            let (lower, upper) = match urdf_joint {
+                Some(j) if j.joint_type != urdf_rs::JointType::Continuous => {
+                    (j.limit.lower, j.limit.upper)
+                }
+                _ => (f64::NEG_INFINITY, f64::INFINITY),
+            };
+            if lower.is_nan() || upper.is_nan() || lower > upper {
+                return Err(SimError::Model(format!(
+                    "joint `{name}` has no valid position limits"
+                )));
+            }
+            limits.push(JointLimits {
+                name: name.clone(),
+                lower,
+                upper,
             });
             mb_handle = Some(handle);
         }
@@ -387,6 +420,7 @@ impl Simulation {
             pipeline,
             mb_handle,
             joints,
+            limits,
             bodies,
             links,
             link_names: model.link_names.clone(),
@@ -555,6 +589,11 @@ impl Simulation {
             Owner::Body(k) => Other::Link(self.bodies[k].name.clone()),
             Owner::Pole(p) => Other::Pole(self.poles[p].clone()),
         }
+    }
+
+    /// The moving joints' names and position limits, plan order.
+    pub fn joint_limits(&self) -> &[JointLimits] {
+        &self.limits
     }
 
     /// Simulated time since construction, seconds.

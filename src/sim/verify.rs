@@ -2,7 +2,7 @@
 //! cross-check against the planner's verdict, tracking errors, exact clearances, speed.
 
 use super::contacts::{Contact, NearMiss, Other};
-use super::scene::Simulation;
+use super::scene::{JointLimits, Simulation};
 use super::{SimConfig, SimError};
 use crate::plan::file::{PlanStep, Sample};
 use crate::robot::Robot;
@@ -119,13 +119,28 @@ pub struct ClearanceReport {
     pub per_pole: Vec<NamedClearance>,
 }
 
+/// Plan samples outside one joint's URDF position limits (the robot cannot execute them).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LimitViolation {
+    pub joint: String,
+    pub lower_rad: f64,
+    pub upper_rad: f64,
+    /// The first such sample: its plan time (seconds from the first sample) and position.
+    pub first_time: f64,
+    pub first_q_rad: f64,
+    /// How many samples of the plan are outside.
+    pub samples: usize,
+}
+
 /// The verdict on one plan step.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct VerifyReport {
     pub step: String,
-    /// No contact, no clearance ≤ 0, no unsafe disagreement, final error within tolerance.
+    /// No contact, no clearance ≤ 0, no unsafe disagreement, no plan sample outside the joint
+    /// limits, final error within tolerance.
     pub pass: bool,
     pub contacts: Vec<ContactSummary>,
+    pub joint_limit_violations: Vec<LimitViolation>,
     pub near_misses: Vec<NearMissSummary>,
     pub near_miss_min_gap_m: Option<f64>,
     /// rapier `CollisionEvent::Started` count (fires at a positive gap: not a contact).
@@ -168,6 +183,27 @@ pub fn plan_target_into(samples: &[Sample], t: f64, q: &mut [f64], qd: &mut [f64
         q[j] = x + u * (y - x);
         qd[j] = (y - x) / h;
     }
+}
+
+/// Per joint, the plan's samples outside its limits. The motor targets between samples are
+/// linear interpolations, so they stay inside whenever the samples do.
+pub fn limit_violations(samples: &[Sample], limits: &[JointLimits]) -> Vec<LimitViolation> {
+    let t0 = samples.first().map_or(0.0, |s| s.t);
+    let mut out: Vec<LimitViolation> = Vec::new();
+    for (j, l) in limits.iter().enumerate() {
+        let outside = |s: &&Sample| s.q[j] < l.lower || s.q[j] > l.upper;
+        if let Some(first) = samples.iter().find(outside) {
+            out.push(LimitViolation {
+                joint: l.name.clone(),
+                lower_rad: l.lower,
+                upper_rad: l.upper,
+                first_time: first.t - t0,
+                first_q_rad: first.q[j],
+                samples: samples.iter().filter(outside).count(),
+            });
+        }
+    }
+    out
 }
 
 fn check_samples(samples: &[Sample], dof: usize) -> Result<(), SimError> {
@@ -327,7 +363,9 @@ pub fn verify_samples_with(
     let near_misses: Vec<NearMissSummary> = near.into_values().collect();
     let near_miss_min_gap_m = near_misses.iter().map(|n| n.min_gap_m).reduce(f64::min);
     let contacts: Vec<ContactSummary> = contacts.into_values().collect();
+    let joint_limit_violations = limit_violations(samples, sim.joint_limits());
     let pass = contacts.is_empty()
+        && joint_limit_violations.is_empty()
         && !any_penetration
         && cross.unsafe_steps == 0
         && dp <= cfg.final_position_tol
@@ -347,6 +385,7 @@ pub fn verify_samples_with(
         step: step_id.to_string(),
         pass,
         contacts,
+        joint_limit_violations,
         near_misses,
         near_miss_min_gap_m,
         collision_events_started: sim.collision_events_started(),
