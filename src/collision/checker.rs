@@ -151,6 +151,9 @@ pub struct Checker {
     /// at `ref_centres`. By the triangle inequality it bounds the clearance at a centre δ away
     /// from below by `ref_clear − δ`, which skips most sphere–pole distances of a check.
     ref_clear: Vec<f64>,
+    /// Per link sphere: its poles in increasing `ref_clear`, so the pole loop of a check
+    /// stops at the first whose bound clears the best clearance so far.
+    ref_order: Vec<u16>,
     /// Motion bounds, one row per link sphere (vs the poles) then per self link pair: row·|Δq|
     /// bounds how far that link moves (or the pair's links move relative to each other).
     rates: Vec<[f64; MAX_DOF]>,
@@ -313,6 +316,7 @@ impl Checker {
             centres: vec![Point3::origin(); link_spheres.len()],
             ref_centres: vec![Point3::new(f64::NAN, f64::NAN, f64::NAN); link_spheres.len()],
             ref_clear: vec![0.0; link_spheres.len() * n_poles],
+            ref_order: vec![0; link_spheres.len() * n_poles],
             placed: vec![false; link_spheres.len()],
             clear: vec![0.0; rates.len()],
             rates,
@@ -412,14 +416,22 @@ impl Checker {
                 for (g, p) in row.iter_mut().zip(&self.pole_data) {
                     *g = p.distance_squared(&c).sqrt() - s.radius - p.radius;
                 }
+                let order = &mut self.ref_order[k * n_poles..(k + 1) * n_poles];
+                for (i, o) in order.iter_mut().enumerate() {
+                    *o = i as u16;
+                }
+                order.sort_unstable_by(|a, b| row[*a as usize].total_cmp(&row[*b as usize]));
                 self.ref_centres[k] = c;
                 moved = 0.0;
             }
             let mut best = cap;
-            for i in 0..n_poles {
+            for o in 0..n_poles {
+                let i = self.ref_order[k * n_poles + o] as usize;
+                if self.ref_clear[k * n_poles + i] - moved >= best + CULL_SLACK {
+                    break; // and so do all the poles after it
+                }
                 let p = &self.pole_data[i];
                 if i == s.skip_pole
-                    || self.ref_clear[k * n_poles + i] - moved >= best + CULL_SLACK
                     || (moved > 0.0 && culled(p.distance_squared(&c), s.radius + p.radius, best))
                 {
                     continue;
