@@ -576,9 +576,54 @@ mod tests {
 
     #[test]
     fn lazy_clearance_bounds_each_step_and_has_the_run_minima_of_brute_force_on_a_smooth_path() {
-        // Balls and boxes, whose parry distances are exact (GJK on a cylinder is not, to
-        // ~0.3 mm in f32): body 1, a ball and a box off its body origin, turns and sweeps
-        // past body 0, through contact, and past a near and a far pole.
+        // 1 ms steps of a ~0.3 m/s sweep with a turn of 0.8 rad/s.
+        let n = 4000;
+        let exact = against_brute_force(n, |i| {
+            let u = i as f32 / n as f32;
+            Pose::new(
+                Vector::new(0.2 * (3.0 * u).sin() + 0.1 * u, 0.05 + 0.15 * u, 0.02),
+                Vector::new(0.0, 0.0, 3.2 * u),
+            )
+        });
+        assert!(exact * 4 < n * 8, "{exact}");
+    }
+
+    #[test]
+    fn lazy_clearance_bounds_each_step_and_has_the_run_minima_of_brute_force_through_jumps() {
+        // A random walk of body 1 with a jump anywhere in the scene every ~50 queries (as
+        // `set_configuration` teleports the robot), through contact and far from things.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut pose = Pose::IDENTITY;
+        let walk: Vec<Pose> = (0..3000)
+            .map(|_| {
+                let jump = rng.gen_bool(0.02);
+                let (step, turn) = if jump { (0.4, 3.0) } else { (0.002, 0.01) };
+                let mut v = || {
+                    Vector::new(
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                    )
+                };
+                let (dp, dr) = (v() * step, v() * turn);
+                // Never onto the far pole (x = 0.6), sometimes onto the near one (y = 0.3).
+                let t = (pose.translation + dp)
+                    .clamp(Vector::splat(-0.3), Vector::new(0.45, 0.25, 0.3));
+                pose = Pose::from_parts(t, Pose::new(Vector::ZERO, dr).rotation * pose.rotation);
+                pose
+            })
+            .collect();
+        against_brute_force(walk.len(), |i| walk[i]);
+    }
+
+    /// Runs the model over body 1 at `body1_at(i)` (body 0 fixed) and checks each step's
+    /// minimum and the run minima so far against brute-force exact distances; the number of
+    /// exact queries it made.
+    fn against_brute_force(n: usize, body1_at: impl Fn(usize) -> Pose) -> usize {
+        // Balls and boxes, whose parry distances are exact to a few µm (GJK on a cylinder is
+        // only to ~0.3 mm in f32): body 1, a ball and a box off its body origin, moves past body 0,
+        // through contact, and past a near and a far pole.
         let robot = vec![
             (0, SharedShape::cuboid(0.05, 0.02, 0.1), Pose::IDENTITY),
             (
@@ -618,15 +663,8 @@ mod tests {
         let (mut worst_above, mut worst_below, mut far_below_margin) = (0.0f64, 0.0f64, 0);
         // Minima so far per body then per pole: brute force, and the model's.
         let (mut run_brute, mut run_got) = ([f64::INFINITY; 4], [f64::INFINITY; 4]);
-        let n = 4000;
         for i in 0..n {
-            let u = i as f32 / n as f32;
-            // 1 ms steps of a ~0.3 m/s sweep with a turn of 0.8 rad/s.
-            let body1 = Pose::new(
-                Vector::new(0.2 * (3.0 * u).sin() + 0.1 * u, 0.05 + 0.15 * u, 0.02),
-                Vector::new(0.0, 0.0, 3.2 * u),
-            );
-            let body_poses = [Pose::IDENTITY, body1];
+            let body_poses = [Pose::IDENTITY, body1_at(i)];
             let got = model.compute(body_poses);
             // Brute force: every pair, exact.
             let pose = |k: usize| body_poses[robot[k].0] * robot[k].2;
@@ -667,13 +705,11 @@ mod tests {
              reported {run_got:?}: worst {worst_below:.2e} m below them, {worst_above:.2e} m above",
             model.exact_queries()
         );
-        assert!(worst_above <= 1e-6, "{worst_above}");
-        assert!(worst_below <= tol + 1e-6, "{worst_below}");
+        // parry's f32 distances here are good to a few µm: where the jump walk reads 1.6 µm
+        // above, f64 parry puts the exact distance 0.1 µm under the model's value.
+        assert!(worst_above <= 5e-6, "{worst_above}");
+        assert!(worst_below <= tol + 5e-6, "{worst_below}");
         assert_eq!(far_below_margin, 0);
-        assert!(
-            model.exact_queries() * 4 < pair_queries,
-            "{}",
-            model.exact_queries()
-        );
+        model.exact_queries()
     }
 }
