@@ -32,7 +32,7 @@ in a rapier physics world built from the same URDF and checks, at every physics 
 pole and that the planner's collision model agrees with the physics engine.\n\n\
 WORLD is a world TOML file or the name of a built-in world (paper-5d, paper-6d, climb-5d, climb-6d); it \
 defaults to paper-5d.\n\n\
-Exit codes: 0 pass, 1 the check failed (contact, unsafe disagreement, no plan found, infeasible foothold), \
+Exit codes: 0 pass, 1 the check failed (contact, unsafe disagreement, a plan sample outside the joint limits, no plan found, infeasible foothold), \
 2 bad input or usage.",
     after_help = "Examples:\n  trussclimb check worlds/paper-6d.toml\n  trussclimb plan --step S1 --seed 7 --out plan.json\n  \
 trussclimb verify                      # plan, simulate, record and judge the default world\n  \
