@@ -4,7 +4,8 @@
 //! paper's row; and, on the same steps and seeds, the peer baseline `rrt::dual_rrt_connect`
 //! (openrr) in joint space with our collision checker.
 //!
-//! Run k plans step k mod (number of steps) with the RNG `step_rng(k + 1, step)`.
+//! Run k plans step k mod (number of steps) with the RNG `step_rng(k + 1, step)`; the planners
+//! take turns run by run.
 //!
 //! Baseline choices: start and goal are the collision-free IK solutions of the initial and
 //! target footholds nearest each other (max-norm), i.e. the whole step without our retreat
@@ -461,27 +462,6 @@ fn bench_world(spec: &str, runs: usize, space: BenchSpace, bar: &ProgressBar) ->
         timed: true,
         ..PlanOptions::default()
     };
-    let mut results: Vec<(&str, Vec<Run>)> = Vec::new();
-    for kind in &spaces {
-        let opts = PlanOptions {
-            space: *kind,
-            ..base_opts
-        };
-        let name = match kind {
-            SpaceKind::Task => "task",
-            SpaceKind::Joint => "joint",
-        };
-        bar.set_message(format!("{spec} {name} space"));
-        let r: Vec<Run> = (0..runs)
-            .map(|k| {
-                let i = k % reqs.len();
-                let run = ours(&robot, &world, &reqs[i], &opts, k as u64 + 1, i);
-                bar.inc(1);
-                run
-            })
-            .collect();
-        results.push((name, r));
-    }
     // Baseline edge resolution (module doc): sweep / ‖R‖₂.
     let r2: f64 = reqs
         .iter()
@@ -496,23 +476,39 @@ fn bench_world(spec: &str, runs: usize, space: BenchSpace, bar: &ProgressBar) ->
         bail!("{spec}: the robot's joint sweep radii are all zero");
     }
     let extend_length = base_opts.motion.sweep / r2.sqrt();
-    bar.set_message(format!("{spec} rrt baseline"));
-    let theirs: Vec<Run> = (0..runs)
-        .map(|k| {
-            let i = k % reqs.len();
-            let run = theirs(
-                &robot,
-                &world,
-                &reqs[i],
-                &base_opts,
-                extend_length,
-                k as u64 + 1,
-                i,
-            );
-            bar.inc(1);
-            run
+    let mut results: Vec<(&str, Vec<Run>)> = spaces
+        .iter()
+        .map(|kind| match kind {
+            SpaceKind::Task => ("task", Vec::new()),
+            SpaceKind::Joint => ("joint", Vec::new()),
         })
         .collect();
+    let mut theirs_runs: Vec<Run> = Vec::new();
+    // Run k of every planner in turn, so that a slow spell of a shared machine falls on all
+    // of them alike and the ratios between them stay side by side.
+    for k in 0..runs {
+        let i = k % reqs.len();
+        let seed = k as u64 + 1;
+        bar.set_message(format!("{spec} run {}/{runs}", k + 1));
+        for (kind, (_, r)) in spaces.iter().zip(results.iter_mut()) {
+            let opts = PlanOptions {
+                space: *kind,
+                ..base_opts
+            };
+            r.push(ours(&robot, &world, &reqs[i], &opts, seed, i));
+            bar.inc(1);
+        }
+        theirs_runs.push(theirs(
+            &robot,
+            &world,
+            &reqs[i],
+            &base_opts,
+            extend_length,
+            seed,
+            i,
+        ));
+        bar.inc(1);
+    }
     let paper = paper_row(robot.kind);
     let ours_refs: Vec<(&str, &[Run])> = results.iter().map(|(n, r)| (*n, r.as_slice())).collect();
     Ok(json!({
@@ -521,7 +517,7 @@ fn bench_world(spec: &str, runs: usize, space: BenchSpace, bar: &ProgressBar) ->
         "steps": reqs.iter().map(|r| r.id.clone()).collect::<Vec<_>>(),
         "runs": runs,
         "planners": results.iter().map(|(n, r)| planner_json(n, r, &paper)).collect::<Vec<_>>(),
-        "baseline": baseline_json(&theirs, extend_length, &ours_refs),
+        "baseline": baseline_json(&theirs_runs, extend_length, &ours_refs),
     }))
 }
 
