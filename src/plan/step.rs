@@ -506,7 +506,6 @@ pub fn plan_step<R: Rng>(
     let dense = timing::densify(&jp, opts.sample_joint_step, opts.sample_tip_step, &tip)
         .map_err(internal)?;
     let times = timing::time_parameterize(&dense.path, &vmax, &amax).map_err(internal)?;
-    let samples = timing::timed_samples(&dense.path, &times).map_err(internal)?;
     // Safety net: every segment of the assembled path must have been proven free by an edge
     // or polyline check (a segment that was not is checked now), so a defect upstream yields
     // a failed plan, never an unsafe one. The executed samples are linear subdivisions of
@@ -523,6 +522,7 @@ pub fn plan_step<R: Rng>(
         .filter(|&i| !timing::is_repeat(&dense.path, i))
         .map(|i| (base_frame * nalgebra::Point3::from(dense.tips[i])).coords)
         .collect();
+    let samples = timing::timed_samples(dense.path, &times).map_err(internal)?;
     debug_assert_eq!(path_world.len(), samples.len());
     let path_length_m: f64 = path_world.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
     let to_world =

@@ -85,12 +85,19 @@ pub fn time_parameterize(
     validate_limits("acceleration", amax, dof)?;
     let amax: Vec<f64> = amax.iter().map(|a| a * (1.0 - LIMIT_MARGIN)).collect();
 
-    // The moving segments: (index of their first waypoint, Δq).
-    let segments: Vec<(usize, Vec<f64>)> = path
-        .windows(2)
-        .enumerate()
-        .filter(|(i, _)| !is_repeat(path, i + 1))
-        .map(|(i, w)| (i, w[1].iter().zip(&w[0]).map(|(b, a)| b - a).collect()))
+    // The moving segments: the index of their first waypoint, and their Δq (`dof` values
+    // each, in one buffer: one allocation, not one per segment).
+    let starts: Vec<usize> = (0..path.len() - 1)
+        .filter(|i| !is_repeat(path, i + 1))
+        .collect();
+    let deltas: Vec<f64> = starts
+        .iter()
+        .flat_map(|&i| path[i + 1].iter().zip(&path[i]).map(|(b, a)| b - a))
+        .collect();
+    let segments: Vec<(usize, &[f64])> = starts
+        .iter()
+        .zip(deltas.chunks_exact(dof.max(1)))
+        .map(|(&i, d)| (i, d))
         .collect();
     let mut times = vec![0.0; path.len()];
     if segments.is_empty() {
@@ -117,8 +124,8 @@ pub fn time_parameterize(
         .map(|(_, d)| d.iter().map(|v| v * v).sum::<f64>().sqrt())
         .collect();
     let pair = |i: usize| Pair {
-        e: &segments[i - 1].1,
-        d: &segments[i].1,
+        e: segments[i - 1].1,
+        d: segments[i].1,
         amax: &amax,
         length_ratio: lengths[i - 1] / lengths[i],
     };
@@ -126,11 +133,11 @@ pub fn time_parameterize(
 
     // Backward pass: controllable rates K_i.
     let mut k = velocity_cap.clone();
-    k[m - 1] = k[m - 1].min(rest_cap(&segments[m - 1].1));
+    k[m - 1] = k[m - 1].min(rest_cap(segments[m - 1].1));
     for i in (1..m).rev() {
         k[i - 1] = pair(i).largest_controllable(k[i], k[i - 1], &mut roots);
     }
-    k[0] = k[0].min(rest_cap(&segments[0].1));
+    k[0] = k[0].min(rest_cap(segments[0].1));
 
     // Forward pass: the largest admissible rate at each segment.
     let mut x = vec![0.0; m];
@@ -349,7 +356,7 @@ pub fn densify(
 /// [`time_parameterize`]: its waypoints, `t` from 0 and strictly increasing, a repeated
 /// waypoint merged into its predecessor.
 pub fn timed_samples(
-    path: &[Vec<f64>],
+    path: Vec<Vec<f64>>,
     times: &[f64],
 ) -> Result<Vec<(f64, Vec<f64>)>, TimingError> {
     if times.len() != path.len() {
@@ -358,13 +365,14 @@ pub fn timed_samples(
             expected: path.len(),
         });
     }
+    let repeat: Vec<bool> = (0..path.len()).map(|i| is_repeat(&path, i)).collect();
     let t0 = times.first().copied().unwrap_or(0.0);
     let mut out: Vec<(f64, Vec<f64>)> = Vec::with_capacity(path.len());
-    for (i, (q, t)) in path.iter().zip(times).enumerate() {
+    for (i, (q, t)) in path.into_iter().zip(times).enumerate() {
         if !t.is_finite() {
             return Err(TimingError::BadTime(i));
         }
-        if is_repeat(path, i) {
+        if repeat[i] {
             continue;
         }
         if let Some((last_t, _)) = out.last()
@@ -372,7 +380,7 @@ pub fn timed_samples(
         {
             return Err(TimingError::BadTime(i));
         }
-        out.push((t - t0, q.clone()));
+        out.push((t - t0, q));
     }
     Ok(out)
 }
@@ -432,10 +440,11 @@ fn subdivide(
         .clamp(1.0, 1e9) as u64;
     let mut out = Vec::with_capacity(n as usize);
     let (mut s0, mut p0) = (0.0, tip_a);
+    // Depth-first bisection of each (s0, s1): a stack of pending right ends.
+    let mut pending = Vec::new();
     for k in 1..=n {
         let s1 = if k == n { 1.0 } else { k as f64 / n as f64 };
-        // Depth-first bisection of (s0, s1): a stack of pending right ends.
-        let mut pending = vec![(s1, at(s1), 0u32)];
+        pending.push((s1, at(s1), 0u32));
         while let Some((s, q, depth)) = pending.pop() {
             let p = if s == 1.0 { tip_b } else { tip(&q) };
             if (p - p0).norm() <= max_tip_step {
@@ -615,7 +624,7 @@ mod tests {
         noisy.push(nudge(&line[n]));
         let times = time_parameterize(&noisy, &[1.0, 1.0], &[2.0, 2.0]).unwrap();
         assert!((times.last().unwrap() - clean).abs() < 1e-9 * clean);
-        let samples = timed_samples(&noisy, &times).unwrap();
+        let samples = timed_samples(noisy.clone(), &times).unwrap();
         assert_eq!(samples.len(), line.len());
     }
 
@@ -712,14 +721,14 @@ mod tests {
             vec![0.0, 0.0, 0.0],
             vec![0.5, 0.0, 0.0],
         ];
-        let samples = timed_samples(&path, &[2.0, 2.0, 3.0]).unwrap();
+        let samples = timed_samples(path.clone(), &[2.0, 2.0, 3.0]).unwrap();
         assert_eq!(
             samples,
             vec![(0.0, path[0].clone()), (1.0, path[2].clone())]
         );
-        assert!(timed_samples(&path, &[0.0, 1.0]).is_err());
-        assert!(timed_samples(&path, &[0.0, 0.0, 0.0]).is_err());
-        assert!(timed_samples(&path, &[0.0, 0.0, f64::NAN]).is_err());
+        assert!(timed_samples(path.clone(), &[0.0, 1.0]).is_err());
+        assert!(timed_samples(path.clone(), &[0.0, 0.0, 0.0]).is_err());
+        assert!(timed_samples(path.clone(), &[0.0, 0.0, f64::NAN]).is_err());
         let jump = |q: &[f64]| Vector3::new(if q[0] > 0.25 { 1.0 } else { 0.0 }, 0.0, 0.0);
         assert_eq!(
             densify(&path[1..], JOINT_STEP, TIP_STEP, &jump),
@@ -742,7 +751,7 @@ mod tests {
             }
             let (v, a) = ([1.0, 0.8, 1.2], [2.0, 1.5, 3.0]);
             let times = time_parameterize(&dense, &v, &a).unwrap();
-            let samples = timed_samples(&dense, &times).unwrap();
+            let samples = timed_samples(dense.clone(), &times).unwrap();
             assert_eq!(samples.len(), dense.len());
             assert_resolution(&samples);
             let (qs, ts): (Vec<Vec<f64>>, Vec<f64>) =
