@@ -50,6 +50,8 @@ fn bench(c: &mut Criterion) {
         c.bench_function(&format!("{world_name}/sim_step_1ms"), |b| {
             b.iter(|| sim.step(black_box(q), &zero).unwrap())
         });
+        // At a pose held still every bound carries over from the query before: this is the
+        // floor of a clearance query; `verify` below pays what motion adds.
         c.bench_function(&format!("{world_name}/sim_clearance"), |b| {
             b.iter(|| black_box(sim.clearance()))
         });
