@@ -275,7 +275,7 @@ pub fn verify_climb<'a>(
             // plan touches a limit the simulated joint can be past it by the tracking error.
             let hold_samples = [Sample {
                 t: 0.0,
-                q: within_limits(&q_end, hold_sim.joint_limits()),
+                q: clamped_into_limits(&q_end, hold_sim.joint_limits()),
             }];
             let released = frame_of(legs[prev_index].base_foothold)?;
             let t0 = time;
@@ -293,7 +293,7 @@ pub fn verify_climb<'a>(
             let q_hold = hold_sim.joint_positions();
             sim.set_configuration(&q_hold)?;
             let (resume_jump_m, _, _) = max_jump(&hold_sim.link_poses(), &sim.link_poses());
-            samples[0].q = within_limits(&q_hold, sim.joint_limits());
+            samples[0].q = clamped_into_limits(&q_hold, sim.joint_limits());
             let report = SwitchReport {
                 from_step: legs[prev_index].step.id.clone(),
                 to_step: leg.step.id.clone(),
@@ -365,7 +365,7 @@ pub fn verify_climb<'a>(
 }
 
 /// `q` clamped into the joint limits.
-fn within_limits(q: &[f64], limits: &[JointLimits]) -> Vec<f64> {
+fn clamped_into_limits(q: &[f64], limits: &[JointLimits]) -> Vec<f64> {
     q.iter()
         .zip(limits)
         .map(|(v, l)| v.clamp(l.lower, l.upper))

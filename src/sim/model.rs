@@ -26,6 +26,8 @@ pub struct UrdfTree {
     pub group: Vec<usize>,
     /// `adjacent[a][b]`: groups a and b are the same or joined directly by a moving joint.
     pub adjacent: Vec<Vec<bool>>,
+    /// Per link: its parent link and the URDF joint between them (`None` at the root).
+    pub parent: Vec<Option<(usize, usize)>>,
 }
 
 impl UrdfTree {
@@ -114,6 +116,7 @@ impl UrdfTree {
             zero,
             group,
             adjacent,
+            parent,
         })
     }
 
@@ -137,20 +140,18 @@ pub struct LinkChain {
 type PlannedAxis = (usize, Unit<Vector3<f64>>);
 
 impl LinkChain {
-    /// The chain to `link` (index into `urdf.links`); `joint_names` are the moving joints in
-    /// plan order.
+    /// The chain to `link` (index into `urdf.links`) in `tree` (of `urdf`); `joint_names` are
+    /// the moving joints in plan order.
     pub fn new(
         urdf: &urdf_rs::Robot,
+        tree: &UrdfTree,
         link: usize,
         joint_names: &[String],
     ) -> Result<LinkChain, SimError> {
-        let name = &urdf.links[link].name;
         let mut joints = Vec::new();
-        let mut at = name.as_str();
-        while let Some(j) = urdf.joints.iter().find(|j| j.child.link == at) {
-            if joints.len() > urdf.joints.len() {
-                return Err(SimError::Model("URDF joints form a loop".into()));
-            }
+        let mut at = link;
+        while let Some((parent, j)) = tree.parent[at] {
+            let j = &urdf.joints[j];
             let moving = match j.joint_type {
                 urdf_rs::JointType::Fixed => None,
                 urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
@@ -174,7 +175,7 @@ impl LinkChain {
                 }
             };
             joints.push((origin_to_isometry(&j.origin), moving));
-            at = &j.parent.link;
+            at = parent;
         }
         joints.reverse();
         Ok(LinkChain { joints })

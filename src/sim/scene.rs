@@ -391,6 +391,7 @@ impl Simulation {
             .ok_or_else(|| SimError::Model(format!("no link `{}`", model.swing_grasp_link)))?;
         let swing_chain = LinkChain::new(
             &model.urdf,
+            &tree,
             body_links[links[swing_link].0],
             &model.joint_names,
         )?;
