@@ -95,6 +95,8 @@ pub struct Motion<'a> {
     seg_motion: Vec<f64>,
     /// Every joint segment a polyline check has proven free (exact endpoints, either order).
     proven: HashSet<SegmentKey, FixedState>,
+    /// The last free configurations' clearances (see `refill_clearances`).
+    clearance_cache: ClearanceCache,
     /// Measure IK and collision time (costs two clock reads per call).
     pub timed: bool,
 }
@@ -110,6 +112,46 @@ fn segment_key(a: &[f64; MAX_DOF], b: &[f64; MAX_DOF]) -> SegmentKey {
     key[..MAX_DOF].copy_from_slice(&lo);
     key[MAX_DOF..].copy_from_slice(&hi);
     key
+}
+
+/// Clearances of the last `CLEARANCE_CACHE` free edge ends, by the bits of `q` and
+/// the cap (unused joints are 0), replaced round-robin.
+#[derive(Default)]
+struct ClearanceCache {
+    keys: Vec<[u64; MAX_DOF + 1]>,
+    values: Vec<Vec<f64>>,
+    next: usize,
+}
+
+const CLEARANCE_CACHE: usize = 8;
+
+impl ClearanceCache {
+    fn key(q: &[f64; MAX_DOF], cap: f64) -> [u64; MAX_DOF + 1] {
+        let mut key = [cap.to_bits(); MAX_DOF + 1];
+        for (k, x) in key.iter_mut().zip(q) {
+            *k = x.to_bits();
+        }
+        key
+    }
+
+    fn get(&self, key: &[u64; MAX_DOF + 1]) -> Option<&Vec<f64>> {
+        self.keys
+            .iter()
+            .position(|k| k == key)
+            .map(|i| &self.values[i])
+    }
+
+    fn put(&mut self, key: [u64; MAX_DOF + 1], value: &[f64]) {
+        if self.keys.len() < CLEARANCE_CACHE {
+            self.keys.push(key);
+            self.values.push(value.to_vec());
+        } else {
+            self.keys[self.next] = key;
+            self.values[self.next].clear();
+            self.values[self.next].extend_from_slice(value);
+            self.next = (self.next + 1) % CLEARANCE_CACHE;
+        }
+    }
 }
 
 /// Largest joint step (rad) between the FK points of `Motion::tip_arc_cumulative`: the
@@ -141,6 +183,7 @@ impl<'a> Motion<'a> {
             left: Vec::new(),
             seg_motion: Vec::new(),
             proven: HashSet::default(),
+            clearance_cache: ClearanceCache::default(),
             timed: false,
         }
     }
@@ -431,7 +474,7 @@ impl<'a> Motion<'a> {
         // The end first, with its clearances kept for the last stride.
         let cap = 0.05; // beyond 5 cm the sphere bounds suffice (measured: fewer instructions than 0.1 or 0.25)
         let last = self.waypoints[n - 1];
-        if !self.refill_clearances(&last, cap) {
+        if !self.refill_end_clearances(&last, cap) {
             return false;
         }
         std::mem::swap(&mut self.clear_end, &mut self.clear_b);
@@ -453,7 +496,7 @@ impl<'a> Motion<'a> {
         // joint space, 9 % (5D) and 13 % (6D) in task space; the bolder 2·c_A costs 3–10 %
         // more (B is rarely as clear as A).
         let first = self.waypoints[0];
-        if !self.refill_clearances(&first, cap) {
+        if !self.refill_end_clearances(&first, cap) {
             return false;
         }
         std::mem::swap(&mut self.clear_a, &mut self.clear_b);
@@ -594,6 +637,24 @@ impl<'a> Motion<'a> {
             };
             moved <= self.clear_a[k] + self.clear_b[k]
         })
+    }
+
+    /// [`Self::refill_clearances`] for an edge's ends. An edge starts where an earlier one
+    /// ended (RRT-Connect's chain, the shortcut's repeated start, the spline's pieces), so
+    /// the clearances of the last free ends are kept: they are a function of `q` alone
+    /// (exact distances, capped; the checker's culling only skips pairs that cannot be the
+    /// minimum), so the plans are the same.
+    fn refill_end_clearances(&mut self, q: &[f64; MAX_DOF], cap: f64) -> bool {
+        let key = ClearanceCache::key(q, cap);
+        if let Some(c) = self.clearance_cache.get(&key) {
+            self.clear_b.clone_from(c);
+            return true;
+        }
+        if !self.refill_clearances(q, cap) {
+            return false;
+        }
+        self.clearance_cache.put(key, &self.clear_b);
+        true
     }
 
     /// Checks `q` and puts its clearances (capped at `cap`) into `clear_b`; false on
