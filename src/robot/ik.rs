@@ -242,9 +242,10 @@ impl IkModel {
     }
 
     /// The solution of [`Self::solve`] nearest `near` (max-norm over the joints; the first of
-    /// equals in branch order), verified by FK only in order of distance until one reproduces
-    /// the target. The shoulder branch nearer `near` in the first joint is solved first; the
-    /// other (the first joint turned by π) only if it could hold a nearer solution.
+    /// equals in branch order), verified by FK only where it is nearer than the best verified
+    /// so far. A solution is at least as far from `near` as its first three joints are, so the
+    /// shoulder branch (the first joint) and then the elbow (the first three) nearer `near`
+    /// are solved first, and the others only where that bound leaves room for a nearer one.
     pub fn solve_nearest(
         &self,
         target: &Isometry3<f64>,
@@ -253,41 +254,60 @@ impl IkModel {
     ) -> Option<[f64; MAX_DOF]> {
         let dof = self.screws.len();
         let prep = self.prepare(target)?;
-        let theta1 = prep.theta1;
         let first = &self.screws[0];
         // Each branch's distance in the first joint (its solutions share it, to the clamp).
-        let d1 = |b: usize| (wrap(first.sign * (theta1 + b as f64 * PI)) - near[first.joint]).abs();
+        let d1 =
+            |b: usize| (wrap(first.sign * (prep.theta1 + b as f64 * PI)) - near[first.joint]).abs();
         let order = if d1(1) < d1(0) { [1, 0] } else { [0, 1] };
-        // (distance, index in branch order, q)
-        let mut cands = [(0.0, 0, [0.0; MAX_DOF]); MAX_SOLUTIONS];
-        let mut n = 0;
-        let collect = |branch: usize, cands: &mut [(f64, usize, [f64; MAX_DOF])], n: &mut usize| {
-            let mut k = 0;
-            self.branch_candidates(&prep, branch, joints, |q| {
-                if *n < MAX_SOLUTIONS {
-                    let d = (0..dof).map(|j| (q[j] - near[j]).abs()).fold(0.0, f64::max);
-                    cands[*n] = (d, branch * MAX_SOLUTIONS + k, [0.0; MAX_DOF]);
-                    cands[*n].2[..dof].copy_from_slice(q);
-                    *n += 1;
+        // (distance, branch order key, q) of the best verified solution.
+        let mut best: Option<(f64, usize, [f64; MAX_DOF])> = None;
+        let beaten = |best: &Option<(f64, usize, [f64; MAX_DOF])>, d: f64, key: usize| {
+            best.is_none_or(|(bd, bk, _)| (d, key) < (bd, bk))
+        };
+        for (i, &branch) in order.iter().enumerate() {
+            if i == 1 && best.is_some_and(|(d, _, _)| d < d1(branch) - 1e-9) {
+                break;
+            }
+            let Some(elbows) = self.elbows(&prep, branch) else {
+                continue;
+            };
+            // The bound of each elbow: its first three joints' distance from `near`.
+            let bound = |th: &[f64; 3]| {
+                self.screws[..3]
+                    .iter()
+                    .zip(th)
+                    .map(|(s, t)| (wrap(s.sign * t) - near[s.joint]).abs())
+                    .fold(0.0, f64::max)
+            };
+            let bounds = elbows.map(|th| bound(&th));
+            let elbow_order = if bounds[1] < bounds[0] {
+                [1, 0]
+            } else {
+                [0, 1]
+            };
+            for e in elbow_order {
+                if best.is_some_and(|(d, _, _)| bounds[e] > d) {
+                    continue;
                 }
-                k += 1;
-            });
-        };
-        let nearest_verified = |cands: &mut [(f64, usize, [f64; MAX_DOF])]| {
-            cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            cands
-                .iter()
-                .find(|(_, _, q)| self.reproduces(&q[..dof], target))
-                .map(|(d, _, q)| (*d, *q))
-        };
-        collect(order[0], &mut cands, &mut n);
-        if let Some((d, q)) = nearest_verified(&mut cands[..n])
-            && d < d1(order[1]) - 1e-9
-        {
-            return Some(q);
+                let mut cands = [(0.0, 0, [0.0; MAX_DOF]); 2];
+                let mut n = 0;
+                self.wrist_candidates(&prep, &elbows[e], joints, |w, q| {
+                    let d = (0..dof).map(|j| (q[j] - near[j]).abs()).fold(0.0, f64::max);
+                    cands[n] = (d, branch * MAX_SOLUTIONS + 2 * e + w, [0.0; MAX_DOF]);
+                    cands[n].2[..dof].copy_from_slice(q);
+                    n += 1;
+                });
+                let cands = &mut cands[..n];
+                cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                for &(d, key, q) in cands.iter() {
+                    if beaten(&best, d, key) && self.reproduces(&q[..dof], target) {
+                        best = Some((d, key, q));
+                        break;
+                    }
+                }
+            }
         }
-        collect(order[1], &mut cands, &mut n);
-        nearest_verified(&mut cands[..n]).map(|(_, q)| q)
+        best.map(|(_, _, q)| q)
     }
 
     /// The target's rotation matrix, its wrist point W and the base rotation θ1 of the first
@@ -333,67 +353,91 @@ impl IkModel {
     /// planar two-link elbow's two solutions, then the wrist.
     fn branch_candidates(
         &self,
-        &Prepared { r, w, theta1 }: &Prepared,
+        prep: &Prepared,
         branch: usize,
         joints: &[JointInfo],
         mut f: impl FnMut(&[f64]),
     ) {
-        let mut accept = |theta: &[f64]| {
-            if let Some(q) = self.to_joints(theta, joints) {
-                f(&q[..self.screws.len()]);
+        if let Some(elbows) = self.elbows(prep, branch) {
+            for elbow in &elbows {
+                self.wrist_candidates(prep, elbow, joints, |_, q| f(q));
             }
-        };
-        let theta1_0 = theta1;
+        }
+    }
+
+    /// θ1, θ2, θ3 of the shoulder branch's two elbow solutions (elbow up, then down) of the
+    /// planar two-link arm reaching the wrist point; `None` where it is out of reach.
+    fn elbows(
+        &self,
+        &Prepared { w, theta1, .. }: &Prepared,
+        branch: usize,
+    ) -> Option<[[f64; 3]; 2]> {
         let (l2, l3) = (self.dims.l2, self.dims.l3);
-        let r0t = self.tip0.rotation.to_rotation_matrix().inverse();
-        let theta1 = theta1_0 + branch as f64 * PI;
-        let rz1_inv = Rotation3::from_axis_angle(&Vector3::z_axis(), -theta1);
-        let wp = rz1_inv * w; // in the arm plane: wp.x ≈ 0
+        let theta1 = theta1 + branch as f64 * PI;
+        let wp = Rotation3::from_axis_angle(&Vector3::z_axis(), -theta1) * w; // wp.x ≈ 0
         let (u, v) = (-wp.y, wp.z - self.h[0]);
         let c3 = (u * u + v * v - l2 * l2 - l3 * l3) / (2.0 * l2 * l3);
         if c3.abs() > 1.0 + 1e-12 {
-            return;
+            return None;
         }
         let c3 = c3.clamp(-1.0, 1.0);
-        for elbow in [1.0, -1.0] {
+        Some([1.0, -1.0].map(|elbow: f64| {
             let theta3 = elbow * c3.acos();
             let theta2 = u.atan2(v) - (l3 * theta3.sin()).atan2(l2 + l3 * theta3.cos());
-            let m = Rotation3::from_axis_angle(&Vector3::x_axis(), -(theta2 + theta3))
-                * rz1_inv
-                * r
-                * r0t;
-            let mut th = [theta1, theta2, theta3, 0.0, 0.0, 0.0];
-            match self.kind {
-                RobotKind::Climbot5D => {
-                    // m = Rx(θ4)·Rz(θ5): θ4 from the image of z, θ5 from the rest.
-                    let mz = m * Vector3::z();
-                    th[3] = (-mz.y).atan2(mz.z);
-                    let rz = Rotation3::from_axis_angle(&Vector3::x_axis(), -th[3]) * m;
-                    th[4] = rz[(1, 0)].atan2(rz[(0, 0)]);
-                    accept(&th[..5]);
-                }
-                RobotKind::Climbot6D => {
-                    // m = Rz(a)·Rx(b)·Rz(c), the Z–X–Z spherical wrist.
-                    let cb = m[(2, 2)].clamp(-1.0, 1.0);
-                    let sb = (1.0 - cb * cb).sqrt();
-                    if sb < 1e-12 {
-                        // Wrist singular (i2 ∥ i3): only a + c is defined; take a = 0.
-                        th[3] = 0.0;
-                        th[4] = if cb > 0.0 { 0.0 } else { std::f64::consts::PI };
-                        th[5] = if cb > 0.0 {
-                            m[(1, 0)].atan2(m[(0, 0)])
-                        } else {
-                            (-m[(1, 0)]).atan2(m[(0, 0)])
-                        };
-                        accept(&th);
+            [theta1, theta2, theta3]
+        }))
+    }
+
+    /// Calls `f(wrist index, q)` with the wrist's solutions for one elbow solution that are
+    /// within the joint limits.
+    fn wrist_candidates(
+        &self,
+        &Prepared { r, .. }: &Prepared,
+        &[theta1, theta2, theta3]: &[f64; 3],
+        joints: &[JointInfo],
+        mut f: impl FnMut(usize, &[f64]),
+    ) {
+        let mut accept = |w: usize, theta: &[f64]| {
+            if let Some(q) = self.to_joints(theta, joints) {
+                f(w, &q[..self.screws.len()]);
+            }
+        };
+        let r0t = self.tip0.rotation.to_rotation_matrix().inverse();
+        let m = Rotation3::from_axis_angle(&Vector3::x_axis(), -(theta2 + theta3))
+            * Rotation3::from_axis_angle(&Vector3::z_axis(), -theta1)
+            * r
+            * r0t;
+        let mut th = [theta1, theta2, theta3, 0.0, 0.0, 0.0];
+        match self.kind {
+            RobotKind::Climbot5D => {
+                // m = Rx(θ4)·Rz(θ5): θ4 from the image of z, θ5 from the rest.
+                let mz = m * Vector3::z();
+                th[3] = (-mz.y).atan2(mz.z);
+                let rz = Rotation3::from_axis_angle(&Vector3::x_axis(), -th[3]) * m;
+                th[4] = rz[(1, 0)].atan2(rz[(0, 0)]);
+                accept(0, &th[..5]);
+            }
+            RobotKind::Climbot6D => {
+                // m = Rz(a)·Rx(b)·Rz(c), the Z–X–Z spherical wrist.
+                let cb = m[(2, 2)].clamp(-1.0, 1.0);
+                let sb = (1.0 - cb * cb).sqrt();
+                if sb < 1e-12 {
+                    // Wrist singular (i2 ∥ i3): only a + c is defined; take a = 0.
+                    th[3] = 0.0;
+                    th[4] = if cb > 0.0 { 0.0 } else { std::f64::consts::PI };
+                    th[5] = if cb > 0.0 {
+                        m[(1, 0)].atan2(m[(0, 0)])
                     } else {
-                        for ws in [1.0, -1.0] {
-                            let s = ws * sb;
-                            th[3] = (m[(0, 2)] / s).atan2(-m[(1, 2)] / s);
-                            th[4] = s.atan2(cb);
-                            th[5] = (m[(2, 0)] / s).atan2(m[(2, 1)] / s);
-                            accept(&th);
-                        }
+                        (-m[(1, 0)]).atan2(m[(0, 0)])
+                    };
+                    accept(0, &th);
+                } else {
+                    for (w, ws) in [1.0, -1.0].into_iter().enumerate() {
+                        let s = ws * sb;
+                        th[3] = (m[(0, 2)] / s).atan2(-m[(1, 2)] / s);
+                        th[4] = s.atan2(cb);
+                        th[5] = (m[(2, 0)] / s).atan2(m[(2, 1)] / s);
+                        accept(w, &th);
                     }
                 }
             }
