@@ -184,15 +184,37 @@ impl Pair<'_> {
     /// The largest `x ∈ (0, x_cap]` admissible after `y`: an end of the speed-ratio interval or
     /// a root of one joint's `2yd x² − (2ey² ± a) x ∓ a y = 0` (the boundaries `±amax_j`).
     fn largest_rate(&self, y: f64, x_cap: f64, roots: &mut Vec<f64>) -> Option<f64> {
-        let x_lo = y * self.length_ratio / MAX_SPEED_RATIO;
-        let x_hi = x_cap.min(y * self.length_ratio * MAX_SPEED_RATIO);
-        if x_lo > x_hi {
-            return None;
-        }
+        let (x_lo, x_hi) = self.rate_range(y, x_cap)?;
         // The largest candidate first: the usual answer, without the roots.
         if x_hi > 0.0 && self.admissible(y, x_hi) {
             return Some(x_hi);
         }
+        self.rate_candidates(y, x_lo, x_hi, roots);
+        roots.sort_by(|a, b| b.total_cmp(a));
+        roots.iter().copied().find(|&x| self.admissible(y, x))
+    }
+
+    /// Whether [`Self::largest_rate`] has a rate: any candidate admissible, in any order.
+    fn any_rate(&self, y: f64, x_cap: f64, roots: &mut Vec<f64>) -> bool {
+        let Some((x_lo, x_hi)) = self.rate_range(y, x_cap) else {
+            return false;
+        };
+        if x_hi > 0.0 && self.admissible(y, x_hi) {
+            return true;
+        }
+        self.rate_candidates(y, x_lo, x_hi, roots);
+        roots.iter().any(|&x| self.admissible(y, x))
+    }
+
+    /// The speed-ratio interval of `x` after `y`, capped at `x_cap`.
+    fn rate_range(&self, y: f64, x_cap: f64) -> Option<(f64, f64)> {
+        let x_lo = y * self.length_ratio / MAX_SPEED_RATIO;
+        let x_hi = x_cap.min(y * self.length_ratio * MAX_SPEED_RATIO);
+        (x_lo <= x_hi).then_some((x_lo, x_hi))
+    }
+
+    /// The candidates of [`Self::largest_rate`] in `(0, x_hi] ∩ [x_lo, x_hi]` into `roots`.
+    fn rate_candidates(&self, y: f64, x_lo: f64, x_hi: f64, roots: &mut Vec<f64>) {
         roots.clear();
         roots.extend([x_lo, x_hi]);
         for ((e, d), a) in self.e.iter().zip(self.d).zip(self.amax) {
@@ -202,8 +224,6 @@ impl Pair<'_> {
             }
         }
         roots.retain(|r| *r > 0.0 && (x_lo..=x_hi).contains(r));
-        roots.sort_by(|a, b| b.total_cmp(a));
-        roots.iter().copied().find(|&x| self.admissible(y, x))
     }
 
     /// The largest `y ≤ y_cap` admissible with `x` itself: an end of the speed-ratio interval,
@@ -238,11 +258,11 @@ impl Pair<'_> {
     /// and bisection finds the end otherwise.
     fn largest_controllable(&self, x_cap: f64, y_cap: f64, roots: &mut Vec<f64>) -> f64 {
         const REL: f64 = 1e-7;
-        if self.largest_rate(y_cap, x_cap, roots).is_some() {
+        if self.any_rate(y_cap, x_cap, roots) {
             return y_cap;
         }
         let guess = self.largest_prev_rate(x_cap, y_cap, roots);
-        let mut ok = |y: f64| self.largest_rate(y, x_cap, roots).is_some();
+        let mut ok = |y: f64| self.any_rate(y, x_cap, roots);
         let mut lo = 0.0;
         if let Some(y) = guess
             && ok(y)
