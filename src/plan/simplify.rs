@@ -25,14 +25,15 @@ pub struct Shortcut {
 /// swing the gripper farther than the path it replaces (by the executed arc: an edge that
 /// falls back to a joint segment can be short between its ends yet swing the gripper
 /// metres). Where no shortcut exists, the validated tree edge (`joint_path` between the two
-/// vertices, found by `vertex_path_index`) is kept as it is.
+/// vertices, found by `vertex_path_index`) is kept as it is. `arc` is
+/// `motion.tip_arc_cumulative(joint_path)`.
 pub fn shortcut(
     motion: &mut Motion<'_>,
     vertices: &[State],
     joint_path: &[[f64; MAX_DOF]],
     vertex_path_index: &[usize],
+    arc: &[f64],
 ) -> Shortcut {
-    let arc = motion.tip_arc_cumulative(joint_path);
     let mut kept = vec![vertices[0]];
     let mut out = vec![vertices[0].q];
     let mut i = 0;

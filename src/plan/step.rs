@@ -282,12 +282,14 @@ struct Smoothed {
 /// Smoothing: shortcut, then the B-spline, which replaces the shortcut polyline unless it
 /// swings the gripper farther (its edges may fall back to joint segments too).
 fn smooth_path(motion: &mut Motion<'_>, result: birrt::BiRrtResult) -> Smoothed {
-    let raw_length_m = motion.tip_arc(&result.joint_path);
+    let raw_arc = motion.tip_arc_cumulative(&result.joint_path);
+    let raw_length_m = raw_arc.last().copied().unwrap_or(0.0);
     let sc = simplify::shortcut(
         motion,
         &result.vertices,
         &result.joint_path,
         &result.vertex_path_index,
+        &raw_arc,
     );
     let shortcut_length_m = motion.tip_arc(&sc.joint_path);
     let (middle, smoothed_length_m) = simplify::smooth(motion, &sc)
