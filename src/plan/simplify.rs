@@ -102,9 +102,13 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
     let start = sc.vertices[0];
     let goal = *sc.vertices.last()?;
     let mut targets = Vec::with_capacity(n);
-    let mut buf = Vec::new();
+    let mut previous: Vec<Target> = Vec::with_capacity(n);
+    // After each piece validated in the last round: the length of `buf` and the state.
+    let mut validated: Vec<(usize, State)> = Vec::with_capacity(n);
+    let mut buf = vec![start.q];
     let mut last_failure = None;
     for _round in 0..MAX_WEIGHT_ROUNDS {
+        std::mem::swap(&mut previous, &mut targets);
         targets.clear();
         for k in 1..=n {
             let u = k as f64 / n as f64;
@@ -128,13 +132,32 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
             };
             targets.push(t);
         }
-        buf.clear();
-        buf.push(start.q);
-        let mut prev = start;
+        // Raised weights move the curve only near them (a B-spline's local support): the
+        // pieces before the first changed target are the same edges from the same states as
+        // in the last round, so their validation is kept, not repeated.
+        let same = targets
+            .iter()
+            .zip(&previous)
+            .take_while(|(a, b)| a == b)
+            .count();
+        validated.truncate(same);
+        let mut prev = match validated.last() {
+            Some(&(len, st)) => {
+                buf.truncate(len);
+                st
+            }
+            None => {
+                buf.truncate(1);
+                start
+            }
+        };
         let mut failed = None;
-        for (k, t) in targets.iter().enumerate() {
+        for (k, t) in targets.iter().enumerate().skip(validated.len()) {
             match motion.edge(&prev, t, &mut buf) {
-                Some(st) => prev = st,
+                Some(st) => {
+                    prev = st;
+                    validated.push((buf.len(), st));
+                }
                 None => {
                     failed = Some(k);
                     break;

@@ -38,7 +38,7 @@ pub struct State {
 }
 
 /// A sample to grow toward (no joints yet in task space).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Target {
     Pose {
         p: Vector3<f64>,
