@@ -250,12 +250,26 @@ impl Pair<'_> {
         roots.iter().copied().find(|&y| self.admissible(y, x))
     }
 
+    /// The largest `y ≤ y_cap` admissible with `x = r·y ≤ x_cap`: per joint `|2 r y³ (d r − e)|
+    /// ≤ a y (1 + r)`, i.e. `y² ≤ a (1 + r) / (2 r |d r − e|)`.
+    fn largest_rate_at_ratio(&self, r: f64, x_cap: f64, y_cap: f64) -> f64 {
+        let mut y = y_cap.min(x_cap / r);
+        for ((e, d), a) in self.e.iter().zip(self.d).zip(self.amax) {
+            let den = 2.0 * r * (d * r - e).abs();
+            if den > 0.0 {
+                y = y.min((a * (1.0 + r) / den).sqrt());
+            }
+        }
+        y
+    }
+
     /// The largest `y ≤ y_cap` from which some `x ≤ x_cap` is admissible, to a relative
     /// 1e-7 (from below, so always admissible; far finer than the 1e-4 at which the rates are
     /// tested locally maximal). The admissible `y` form an interval `[0, ·]` (if `(y, x)` is
     /// admissible so is `(λy, λx)`, λ < 1). Usually its end is reached with `x = x_cap`, which
-    /// [`Self::largest_prev_rate`] solves in closed form; a test just above it confirms that,
-    /// and bisection finds the end otherwise.
+    /// [`Self::largest_prev_rate`] solves in closed form, or with `x` at the speed ratio's
+    /// lower end ([`Self::largest_rate_at_ratio`]); a test just above confirms either, and
+    /// bisection finds the end otherwise.
     fn largest_controllable(&self, x_cap: f64, y_cap: f64, roots: &mut Vec<f64>) -> f64 {
         const REL: f64 = 1e-7;
         if self.any_rate(y_cap, x_cap, roots) {
@@ -271,6 +285,13 @@ impl Pair<'_> {
                 return y;
             }
             lo = y * (1.0 + REL);
+        }
+        // Otherwise the end is most often reached with the next segment as slow as the speed
+        // ratio allows, x = y·(|e|/|d|)/3 (on the paper worlds' joint-space plans most of the
+        // bisections, 23 tests each, ended there).
+        let y = self.largest_rate_at_ratio(self.length_ratio / MAX_SPEED_RATIO, x_cap, y_cap);
+        if y >= lo && ok(y) && !ok(y * (1.0 + REL)) {
+            return y;
         }
         let mut hi = y_cap;
         while hi - lo > REL * hi {
