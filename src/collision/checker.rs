@@ -255,7 +255,7 @@ impl Checker {
         }
         // Motion bounds: a link moves through the joints between the base and it; two links
         // move relative to each other through the joints between them (the far one's radii).
-        let per_link = robot.link_joint_radii(base);
+        let per_link = robot.link_segment_rates(base);
         let mut rates: Vec<[f64; MAX_DOF]> =
             link_spheres.iter().map(|s| per_link[s.link]).collect();
         for &(a, b) in &self_link_pairs {
@@ -579,6 +579,92 @@ impl Checker {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    /// The motion rates bound the motion: between two configurations Δq apart (small, and
+    /// along a straight joint segment in steps), no capsule segment end of a link moves more
+    /// than `rates[k]·|Δq|`, and no end of a self pair's far link moves more than the pair's
+    /// row relative to its near link's frame (a segment's farthest-moving point is an end).
+    #[test]
+    fn rates_bound_every_capsule_motion_on_random_straight_segments() {
+        for (world, robot) in [("paper-5d", "climbot5d"), ("paper-6d", "climbot6d")] {
+            let w = World::load(world).unwrap();
+            let r = Robot::builtin(robot).unwrap();
+            let dof = r.dof();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+            for s in &w.steps {
+                let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
+                let ends =
+                    |c: &mut Checker, q: &[f64]| -> (Vec<Isometry3<f64>>, Vec<[Point3<f64>; 2]>) {
+                        c.clearance(&r, q); // places every capsule
+                        let caps = c.world_caps.iter().map(|w| [w.a, w.b]).collect();
+                        (c.poses.clone(), caps)
+                    };
+                let mut worst: f64 = 0.0;
+                for _ in 0..300 {
+                    let qa: Vec<f64> = r
+                        .joints
+                        .iter()
+                        .map(|j| rng.gen_range(j.lower..j.upper))
+                        .collect();
+                    let dq: Vec<f64> = (0..dof).map(|_| rng.gen_range(-0.3..0.3)).collect();
+                    // Along the segment in small steps: the bound is on the path, whose
+                    // length is at least the end-to-end displacement.
+                    let steps = 50;
+                    let mut moved_link = vec![0.0; c.link_spheres.len()];
+                    let mut moved_pair = vec![0.0; c.self_link_pairs.len()];
+                    let at = |i: usize| -> Vec<f64> {
+                        (0..dof)
+                            .map(|j| qa[j] + dq[j] * i as f64 / steps as f64)
+                            .collect()
+                    };
+                    let (mut poses0, mut caps0) = ends(&mut c, &at(0));
+                    for i in 1..=steps {
+                        let (poses1, caps1) = ends(&mut c, &at(i));
+                        for (k, ls) in c.link_spheres.iter().enumerate() {
+                            let m = (ls.start..ls.end)
+                                .flat_map(|x| (0..2).map(move |e| (x, e)))
+                                .map(|(x, e)| (caps1[x][e] - caps0[x][e]).norm())
+                                .fold(0.0, f64::max);
+                            moved_link[k] += m;
+                        }
+                        for (p, &(a, b)) in c.self_link_pairs.iter().enumerate() {
+                            let (la, lb) = (c.link_spheres[a as usize], c.link_spheres[b as usize]);
+                            // Relative to a's frame; the pair's row bounds the far link, so
+                            // measure both ways and take the smaller (whichever is far).
+                            let rel = |near: LinkSphere, far: LinkSphere| {
+                                let (i0, i1) =
+                                    (poses0[near.link].inverse(), poses1[near.link].inverse());
+                                (far.start..far.end)
+                                    .flat_map(|x| (0..2).map(move |e| (x, e)))
+                                    .map(|(x, e)| ((i1 * caps1[x][e]) - (i0 * caps0[x][e])).norm())
+                                    .fold(0.0, f64::max)
+                            };
+                            moved_pair[p] += rel(la, lb).min(rel(lb, la));
+                        }
+                        (poses0, caps0) = (poses1, caps1);
+                    }
+                    let n = c.link_spheres.len();
+                    for (k, row) in c.rates.iter().enumerate() {
+                        let bound: f64 = (0..dof).map(|j| dq[j].abs() * row[j]).sum();
+                        let moved = if k < n {
+                            moved_link[k]
+                        } else {
+                            moved_pair[k - n]
+                        };
+                        assert!(
+                            moved <= bound * (1.0 + 1e-9) + 1e-12,
+                            "{world} {}: entry {k} moved {moved} > bound {bound} (q {qa:?}, dq {dq:?})",
+                            s.id
+                        );
+                        if bound > 1e-9 {
+                            worst = worst.max(moved / bound);
+                        }
+                    }
+                }
+                eprintln!("{world} {}: largest motion / bound {worst:.3}", s.id);
+            }
+        }
+    }
 
     /// Every entry of the culled `clearances` is bit for bit the capped minimum of the exact
     /// clearances of that row's capsule pairs, computed exhaustively, for several caps, on

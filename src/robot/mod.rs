@@ -406,16 +406,33 @@ impl Robot {
     /// Σ |Δq_j|·R_j(L). Measured along the straight zero configuration: chain distance along
     /// the axis plus the lateral offset bounds the distance in every configuration.
     pub fn link_joint_radii(&self, base: Gripper) -> Vec<[f64; MAX_DOF]> {
+        self.joint_radii(base, true)
+    }
+
+    /// [`Self::link_joint_radii`] for the capsules' segments (what a segment–segment
+    /// clearance moves with; the radii ride along), the motion rates of the collision
+    /// checker's conservative advancement.
+    pub fn link_segment_rates(&self, base: Gripper) -> Vec<[f64; MAX_DOF]> {
+        self.joint_radii(base, false)
+    }
+
+    /// Where no moving joint lies between j and L, j's axis is fixed in L's frame and the
+    /// largest distance of L's segment ends from it is exact in every configuration (zero for
+    /// a link turning about its own axis); otherwise the chain bound above. `surface` adds
+    /// the capsule radius (any point of the capsule, not only of its segment).
+    fn joint_radii(&self, base: Gripper, surface: bool) -> Vec<[f64; MAX_DOF]> {
         let tree = &self.trees[gi(base)];
         let zero = vec![0.0; self.dof()];
         let poses = self.link_poses(base, &zero);
         let mut radii = vec![[0.0; MAX_DOF]; self.links.len()];
         for (link, parent, edge, _) in &tree.order {
-            let (joint, pivot) = match edge {
-                tree::Edge::Forward { joint, .. } => (*joint, poses[*link].translation.vector),
-                tree::Edge::Reversed { joint, .. } => (*joint, poses[*parent].translation.vector),
+            let (joint, frame, axis) = match edge {
+                tree::Edge::Forward { joint, axis, .. } => (*joint, &poses[*link], axis),
+                tree::Edge::Reversed { joint, axis, .. } => (*joint, &poses[*parent], axis),
                 _ => continue,
             };
+            let pivot = frame.translation.vector;
+            let dir = frame.rotation * axis.into_inner();
             // Every link in the subtree below `link`.
             let mut beyond = vec![false; self.links.len()];
             beyond[*link] = true;
@@ -424,13 +441,22 @@ impl Robot {
                     beyond[*l] = true;
                 }
             }
+            let rigid_group = self.links[*link].group;
             for (i, l) in self.links.iter().enumerate().filter(|(i, _)| beyond[*i]) {
+                let rigid = l.group == rigid_group;
                 let mut r: f64 = 0.0;
                 for c in &l.capsules {
                     let w = c.transformed(&poses[i]);
+                    let extra = if surface { w.radius } else { 0.0 };
                     for e in [w.a, w.b] {
                         let d = e.coords - pivot;
-                        r = r.max(d.z.abs() + (d.x * d.x + d.y * d.y).sqrt() + w.radius);
+                        let chain = d.z.abs() + (d.x * d.x + d.y * d.y).sqrt();
+                        let from_axis = if rigid {
+                            (d - dir * d.dot(&dir)).norm()
+                        } else {
+                            chain
+                        };
+                        r = r.max(chain.min(from_axis) + extra);
                     }
                 }
                 radii[i][joint] = r;
