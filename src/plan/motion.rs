@@ -95,7 +95,7 @@ pub struct Motion<'a> {
     seg_motion: Vec<f64>,
     /// Every joint segment a polyline check has proven free (exact endpoints, either order).
     proven: HashSet<SegmentKey, FixedState>,
-    /// The last free configurations' clearances (see `refill_clearances`).
+    /// The last free edge ends' clearances (see `refill_end_clearances`).
     clearance_cache: ClearanceCache,
     /// Measure IK and collision time (costs two clock reads per call).
     pub timed: bool,
