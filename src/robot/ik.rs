@@ -381,9 +381,10 @@ impl IkModel {
             return None;
         }
         let c3 = c3.clamp(-1.0, 1.0);
+        let (shoulder, elbow_angle) = (u.atan2(v), c3.acos());
         Some([1.0, -1.0].map(|elbow: f64| {
-            let theta3 = elbow * c3.acos();
-            let theta2 = u.atan2(v) - (l3 * theta3.sin()).atan2(l2 + l3 * theta3.cos());
+            let theta3 = elbow * elbow_angle;
+            let theta2 = shoulder - (l3 * theta3.sin()).atan2(l2 + l3 * theta3.cos());
             [theta1, theta2, theta3]
         }))
     }
