@@ -433,13 +433,16 @@ impl IkModel {
                     };
                     accept(0, &th);
                 } else {
-                    for (w, ws) in [1.0, -1.0].into_iter().enumerate() {
-                        let s = ws * sb;
-                        th[3] = (m[(0, 2)] / s).atan2(-m[(1, 2)] / s);
-                        th[4] = s.atan2(cb);
-                        th[5] = (m[(2, 0)] / s).atan2(m[(2, 1)] / s);
-                        accept(w, &th);
-                    }
+                    // sin b = ±sb; the mirror solution (−sb) turns a and c by π and negates b.
+                    th[3] = m[(0, 2)].atan2(-m[(1, 2)]);
+                    th[4] = sb.atan2(cb);
+                    th[5] = m[(2, 0)].atan2(m[(2, 1)]);
+                    accept(0, &th);
+                    let opposite = |a: f64| if a > 0.0 { a - PI } else { a + PI };
+                    th[3] = opposite(th[3]);
+                    th[4] = -th[4];
+                    th[5] = opposite(th[5]);
+                    accept(1, &th);
                 }
             }
         }
