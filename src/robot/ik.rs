@@ -414,8 +414,15 @@ impl IkModel {
                 // m = Rx(θ4)·Rz(θ5): θ4 from the image of z, θ5 from the rest.
                 let mz = m * Vector3::z();
                 th[3] = (-mz.y).atan2(mz.z);
-                let rz = Rotation3::from_axis_angle(&Vector3::x_axis(), -th[3]) * m;
-                th[4] = rz[(1, 0)].atan2(rz[(0, 0)]);
+                // Rz(θ5) = Rx(−θ4)·m, whose first column is (m00, c·m10 + s·m20, ·) with
+                // (c, s) = (mz.z, −mz.y)/r: θ5 without building Rx (r > 0 scales both).
+                let r = mz.y.hypot(mz.z);
+                th[4] = if r > 1e-12 {
+                    (mz.z * m[(1, 0)] - mz.y * m[(2, 0)]).atan2(m[(0, 0)] * r)
+                } else {
+                    let rz = Rotation3::from_axis_angle(&Vector3::x_axis(), -th[3]) * m;
+                    rz[(1, 0)].atan2(rz[(0, 0)])
+                };
                 accept(0, &th[..5]);
             }
             RobotKind::Climbot6D => {
