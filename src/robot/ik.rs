@@ -94,6 +94,8 @@ pub struct IkModel {
     screws: Vec<Screw>,
     /// Tip (swing grasp frame) at zero configuration.
     tip0: Isometry3<f64>,
+    /// R0ᵀ, the inverse of the tip's rotation at zero.
+    tip0_rot_inv: Rotation3<f64>,
     /// Unit vector from the tip to the wrist point, in the tip frame.
     wrist_dir_tip: Vector3<f64>,
     /// Heights of t1, t2, t3 on the base z axis.
@@ -214,6 +216,7 @@ impl IkModel {
             dims,
             screws,
             tip0,
+            tip0_rot_inv: tip0.rotation.to_rotation_matrix().inverse(),
             wrist_dir_tip,
             h,
         })
@@ -268,7 +271,7 @@ impl IkModel {
             if i == 1 && best.is_some_and(|(d, _, _)| d < d1(branch) - 1e-9) {
                 break;
             }
-            let Some(elbows) = self.elbows(&prep, branch) else {
+            let Some((elbows, rz1_inv)) = self.elbows(&prep, branch) else {
                 continue;
             };
             // The bound of each elbow: its first three joints' distance from `near`.
@@ -291,7 +294,7 @@ impl IkModel {
                 }
                 let mut cands = [(0.0, 0, [0.0; MAX_DOF]); 2];
                 let mut n = 0;
-                self.wrist_candidates(&prep, &elbows[e], joints, |w, q| {
+                self.wrist_candidates(&prep, &rz1_inv, &elbows[e], joints, |w, q| {
                     let d = (0..dof).map(|j| (q[j] - near[j]).abs()).fold(0.0, f64::max);
                     cands[n] = (d, branch * MAX_SOLUTIONS + 2 * e + w, [0.0; MAX_DOF]);
                     cands[n].2[..dof].copy_from_slice(q);
@@ -358,23 +361,25 @@ impl IkModel {
         joints: &[JointInfo],
         mut f: impl FnMut(&[f64]),
     ) {
-        if let Some(elbows) = self.elbows(prep, branch) {
+        if let Some((elbows, rz1_inv)) = self.elbows(prep, branch) {
             for elbow in &elbows {
-                self.wrist_candidates(prep, elbow, joints, |_, q| f(q));
+                self.wrist_candidates(prep, &rz1_inv, elbow, joints, |_, q| f(q));
             }
         }
     }
 
     /// θ1, θ2, θ3 of the shoulder branch's two elbow solutions (elbow up, then down) of the
-    /// planar two-link arm reaching the wrist point; `None` where it is out of reach.
+    /// planar two-link arm reaching the wrist point, and Rz(−θ1) for the wrist; `None` where
+    /// the wrist point is out of reach.
     fn elbows(
         &self,
         &Prepared { w, theta1, .. }: &Prepared,
         branch: usize,
-    ) -> Option<[[f64; 3]; 2]> {
+    ) -> Option<([[f64; 3]; 2], Rotation3<f64>)> {
         let (l2, l3) = (self.dims.l2, self.dims.l3);
         let theta1 = theta1 + branch as f64 * PI;
-        let wp = Rotation3::from_axis_angle(&Vector3::z_axis(), -theta1) * w; // wp.x ≈ 0
+        let rz1_inv = Rotation3::from_axis_angle(&Vector3::z_axis(), -theta1);
+        let wp = rz1_inv * w; // in the arm plane: wp.x ≈ 0
         let (u, v) = (-wp.y, wp.z - self.h[0]);
         let c3 = (u * u + v * v - l2 * l2 - l3 * l3) / (2.0 * l2 * l3);
         if c3.abs() > 1.0 + 1e-12 {
@@ -382,18 +387,20 @@ impl IkModel {
         }
         let c3 = c3.clamp(-1.0, 1.0);
         let (shoulder, elbow_angle) = (u.atan2(v), c3.acos());
-        Some([1.0, -1.0].map(|elbow: f64| {
+        let elbows = [1.0, -1.0].map(|elbow: f64| {
             let theta3 = elbow * elbow_angle;
             let theta2 = shoulder - (l3 * theta3.sin()).atan2(l2 + l3 * theta3.cos());
             [theta1, theta2, theta3]
-        }))
+        });
+        Some((elbows, rz1_inv))
     }
 
     /// Calls `f(wrist index, q)` with the wrist's solutions for one elbow solution that are
-    /// within the joint limits.
+    /// within the joint limits (`rz1_inv` = Rz(−θ1) from [`Self::elbows`]).
     fn wrist_candidates(
         &self,
         &Prepared { r, .. }: &Prepared,
+        rz1_inv: &Rotation3<f64>,
         &[theta1, theta2, theta3]: &[f64; 3],
         joints: &[JointInfo],
         mut f: impl FnMut(usize, &[f64]),
@@ -403,11 +410,10 @@ impl IkModel {
                 f(w, &q[..self.screws.len()]);
             }
         };
-        let r0t = self.tip0.rotation.to_rotation_matrix().inverse();
         let m = Rotation3::from_axis_angle(&Vector3::x_axis(), -(theta2 + theta3))
-            * Rotation3::from_axis_angle(&Vector3::z_axis(), -theta1)
+            * rz1_inv
             * r
-            * r0t;
+            * self.tip0_rot_inv;
         let mut th = [theta1, theta2, theta3, 0.0, 0.0, 0.0];
         match self.kind {
             RobotKind::Climbot5D => {
