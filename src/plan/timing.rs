@@ -213,7 +213,8 @@ impl Pair<'_> {
         (x_lo <= x_hi).then_some((x_lo, x_hi))
     }
 
-    /// The candidates of [`Self::largest_rate`] in `(0, x_hi] ∩ [x_lo, x_hi]` into `roots`.
+    /// The candidates of [`Self::largest_rate`] (the ends and the roots) that are positive
+    /// and in `[x_lo, x_hi]`, into `roots`.
     fn rate_candidates(&self, y: f64, x_lo: f64, x_hi: f64, roots: &mut Vec<f64>) {
         roots.clear();
         roots.extend([x_lo, x_hi]);
