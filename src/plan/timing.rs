@@ -129,13 +129,12 @@ pub fn time_parameterize(
         amax: &amax,
         length_ratio: lengths[i - 1] / lengths[i],
     };
-    let mut roots = Vec::with_capacity(4 * dof + 1);
 
     // Backward pass: controllable rates K_i.
     let mut k = velocity_cap.clone();
     k[m - 1] = k[m - 1].min(rest_cap(segments[m - 1].1));
     for i in (1..m).rev() {
-        k[i - 1] = pair(i).largest_controllable(k[i], k[i - 1], &mut roots);
+        k[i - 1] = pair(i).largest_controllable(k[i], k[i - 1]);
     }
     k[0] = k[0].min(rest_cap(segments[0].1));
 
@@ -144,7 +143,7 @@ pub fn time_parameterize(
     x[0] = k[0];
     for i in 1..m {
         x[i] = pair(i)
-            .largest_rate(x[i - 1], k[i], &mut roots)
+            .largest_rate(x[i - 1], k[i])
             .ok_or(TimingError::Numerical(i))?;
     }
 
@@ -175,80 +174,44 @@ struct Pair<'a> {
 }
 
 impl Pair<'_> {
-    fn admissible(&self, y: f64, x: f64) -> bool {
-        self.e.iter().zip(self.d).zip(self.amax).all(|((e, d), a)| {
-            (2.0 * x * y * (d * x - e * y)).abs() <= a * (x + y) * (1.0 + TEST_SLACK)
-        })
+    /// Joint `j`'s constraint `|2 x y (d x − e y)| ≤ a (x + y)`.
+    fn joint_admissible(&self, j: usize, y: f64, x: f64) -> bool {
+        let (e, d, a) = (self.e[j], self.d[j], self.amax[j]);
+        (2.0 * x * y * (d * x - e * y)).abs() <= a * (x + y) * (1.0 + TEST_SLACK)
     }
 
     /// The largest `x ∈ (0, x_cap]` admissible after `y`: an end of the speed-ratio interval or
     /// a root of one joint's `2yd x² − (2ey² ± a) x ∓ a y = 0` (the boundaries `±amax_j`).
-    fn largest_rate(&self, y: f64, x_cap: f64, roots: &mut Vec<f64>) -> Option<f64> {
-        let (x_lo, x_hi) = self.rate_range(y, x_cap)?;
-        // The largest candidate first: the usual answer, without the roots.
-        if x_hi > 0.0 && self.admissible(y, x_hi) {
-            return Some(x_hi);
-        }
-        self.rate_candidates(y, x_lo, x_hi, roots);
-        roots.sort_by(|a, b| b.total_cmp(a));
-        roots.iter().copied().find(|&x| self.admissible(y, x))
-    }
-
-    /// Whether [`Self::largest_rate`] has a rate: any candidate admissible, in any order.
-    fn any_rate(&self, y: f64, x_cap: f64, roots: &mut Vec<f64>) -> bool {
-        let Some((x_lo, x_hi)) = self.rate_range(y, x_cap) else {
-            return false;
-        };
-        if x_hi > 0.0 && self.admissible(y, x_hi) {
-            return true;
-        }
-        self.rate_candidates(y, x_lo, x_hi, roots);
-        roots.iter().any(|&x| self.admissible(y, x))
-    }
-
-    /// The speed-ratio interval of `x` after `y`, capped at `x_cap`.
-    fn rate_range(&self, y: f64, x_cap: f64) -> Option<(f64, f64)> {
+    fn largest_rate(&self, y: f64, x_cap: f64) -> Option<f64> {
         let x_lo = y * self.length_ratio / MAX_SPEED_RATIO;
         let x_hi = x_cap.min(y * self.length_ratio * MAX_SPEED_RATIO);
-        (x_lo <= x_hi).then_some((x_lo, x_hi))
-    }
-
-    /// The candidates of [`Self::largest_rate`] (the ends and the roots) that are positive
-    /// and in `[x_lo, x_hi]`, into `roots`.
-    fn rate_candidates(&self, y: f64, x_lo: f64, x_hi: f64, roots: &mut Vec<f64>) {
-        roots.clear();
-        roots.extend([x_lo, x_hi]);
-        for ((e, d), a) in self.e.iter().zip(self.d).zip(self.amax) {
-            for sign in [1.0, -1.0] {
-                let (qa, qb, qc) = (2.0 * y * d, -(2.0 * e * y * y + sign * a), -sign * a * y);
-                push_roots(qa, qb, qc, roots);
-            }
-        }
-        roots.retain(|r| *r > 0.0 && (x_lo..=x_hi).contains(r));
+        largest_admissible(
+            x_lo,
+            x_hi,
+            self.d.len(),
+            |j, x| self.joint_admissible(j, y, x),
+            |j| {
+                let (e, d, a) = (self.e[j], self.d[j], self.amax[j]);
+                [1.0, -1.0].map(|sign| (2.0 * y * d, -(2.0 * e * y * y + sign * a), -sign * a * y))
+            },
+        )
     }
 
     /// The largest `y ≤ y_cap` admissible with `x` itself: an end of the speed-ratio interval,
     /// `y_cap`, or a root of one joint's `−2xe y² + (2x²d ∓ a) y ∓ a x = 0` (the boundaries).
-    fn largest_prev_rate(&self, x: f64, y_cap: f64, roots: &mut Vec<f64>) -> Option<f64> {
+    fn largest_prev_rate(&self, x: f64, y_cap: f64) -> Option<f64> {
         let y_lo = x / (self.length_ratio * MAX_SPEED_RATIO);
         let y_hi = y_cap.min(x * MAX_SPEED_RATIO / self.length_ratio);
-        if y_lo > y_hi {
-            return None;
-        }
-        if y_hi > 0.0 && self.admissible(y_hi, x) {
-            return Some(y_hi);
-        }
-        roots.clear();
-        roots.extend([y_lo, y_hi]);
-        for ((e, d), a) in self.e.iter().zip(self.d).zip(self.amax) {
-            for sign in [1.0, -1.0] {
-                let (qa, qb, qc) = (-2.0 * x * e, 2.0 * x * x * d - sign * a, -sign * a * x);
-                push_roots(qa, qb, qc, roots);
-            }
-        }
-        roots.retain(|r| *r > 0.0 && (y_lo..=y_hi).contains(r));
-        roots.sort_by(|a, b| b.total_cmp(a));
-        roots.iter().copied().find(|&y| self.admissible(y, x))
+        largest_admissible(
+            y_lo,
+            y_hi,
+            self.d.len(),
+            |j, y| self.joint_admissible(j, y, x),
+            |j| {
+                let (e, d, a) = (self.e[j], self.d[j], self.amax[j]);
+                [1.0, -1.0].map(|sign| (-2.0 * x * e, 2.0 * x * x * d - sign * a, -sign * a * x))
+            },
+        )
     }
 
     /// The largest `y ≤ y_cap` admissible with `x = r·y ≤ x_cap`: per joint `|2 r y³ (d r − e)|
@@ -271,13 +234,13 @@ impl Pair<'_> {
     /// [`Self::largest_prev_rate`] solves in closed form, or with `x` at the speed ratio's
     /// lower end ([`Self::largest_rate_at_ratio`]); a test just above confirms either, and
     /// bisection finds the end otherwise.
-    fn largest_controllable(&self, x_cap: f64, y_cap: f64, roots: &mut Vec<f64>) -> f64 {
+    fn largest_controllable(&self, x_cap: f64, y_cap: f64) -> f64 {
         const REL: f64 = 1e-7;
-        if self.any_rate(y_cap, x_cap, roots) {
+        let ok = |y: f64| self.largest_rate(y, x_cap).is_some();
+        if ok(y_cap) {
             return y_cap;
         }
-        let guess = self.largest_prev_rate(x_cap, y_cap, roots);
-        let mut ok = |y: f64| self.any_rate(y, x_cap, roots);
+        let guess = self.largest_prev_rate(x_cap, y_cap);
         let mut lo = 0.0;
         if let Some(y) = guess
             && ok(y)
@@ -303,23 +266,50 @@ impl Pair<'_> {
     }
 }
 
-/// Pushes the real roots of `a x² + b x + c` (numerically stable form).
-fn push_roots(a: f64, b: f64, c: f64, roots: &mut Vec<f64>) {
-    if a == 0.0 {
-        if b != 0.0 {
-            roots.push(-c / b);
+/// The largest `v ∈ [lo, hi]`, `v > 0`, where every joint's constraint `holds`, walking down
+/// from `hi`: from a value where joint `j` fails, to the largest root below it of `j`'s two
+/// boundary quadratics `(a, b, c)` (`boundaries(j)`) where `j` holds. A joint holds on an
+/// interval `(0, ·]` minus at most one gap, bounded by those roots, so no value where all hold
+/// is skipped (the same answer as testing every root, largest first, without computing and
+/// sorting all 4·dof of them); each move goes to a strictly smaller root, so the walk ends.
+/// `lo` itself is the last candidate (rounding at a root).
+fn largest_admissible(
+    lo: f64,
+    hi: f64,
+    dof: usize,
+    holds: impl Fn(usize, f64) -> bool,
+    boundaries: impl Fn(usize) -> [(f64, f64, f64); 2],
+) -> Option<f64> {
+    let all_hold = |v: f64| (0..dof).find(|&j| !holds(j, v));
+    let mut v = hi;
+    while v >= lo && v > 0.0 {
+        let Some(j) = all_hold(v) else {
+            return Some(v);
+        };
+        let mut below = f64::NEG_INFINITY;
+        for (a, b, c) in boundaries(j) {
+            for r in quadratic_roots(a, b, c).into_iter().flatten() {
+                if r < v && r > below && holds(j, r) {
+                    below = r;
+                }
+            }
         }
-        return;
+        v = below;
+    }
+    (lo > 0.0 && lo <= hi && all_hold(lo).is_none()).then_some(lo)
+}
+
+/// The real roots of `a x² + b x + c` (numerically stable form).
+fn quadratic_roots(a: f64, b: f64, c: f64) -> [Option<f64>; 2] {
+    if a == 0.0 {
+        return [(b != 0.0).then(|| -c / b), None];
     }
     let disc = b * b - 4.0 * a * c;
     if disc < 0.0 {
-        return;
+        return [None, None];
     }
     let q = -0.5 * (b + disc.sqrt().copysign(b));
-    roots.push(q / a);
-    if q != 0.0 {
-        roots.push(c / q);
-    }
+    [Some(q / a), (q != 0.0).then(|| c / q)]
 }
 
 fn validate_path(path: &[Vec<f64>], dof: usize) -> Result<(), TimingError> {
@@ -801,5 +791,70 @@ mod tests {
             let (vr, ar) = worst_ratios(&qs, &ts, &v, &a);
             assert!(vr <= 1.0 + 1e-6 && ar <= 1.0 + 1e-6, "v {vr}, a {ar}");
         }
+    }
+
+    /// The walk of `largest_admissible` against testing every candidate (both ends and every
+    /// joint's boundary roots), largest first, on random pairs with both signs of motion,
+    /// joints at rest, and rates far from and near the limits.
+    #[test]
+    fn largest_rate_equals_the_best_of_all_candidates() {
+        let mut rng = ChaCha8Rng::seed_from_u64(33);
+        let (mut at_cap, mut below_cap, mut none) = (0, 0, 0);
+        for case in 0..20_000 {
+            let dof = rng.gen_range(1..7);
+            let mut motion = || {
+                (0..dof)
+                    .map(|_| {
+                        if rng.gen_bool(0.1) {
+                            0.0
+                        } else {
+                            rng.gen_range(-0.02..0.02)
+                        }
+                    })
+                    .collect::<Vec<f64>>()
+            };
+            let (e, d) = (motion(), motion());
+            let amax: Vec<f64> = (0..dof).map(|_| rng.gen_range(0.2..5.0)).collect();
+            let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm(&e) == 0.0 || norm(&d) == 0.0 {
+                continue;
+            }
+            let pair = Pair {
+                e: &e,
+                d: &d,
+                amax: &amax,
+                length_ratio: norm(&e) / norm(&d),
+            };
+            let y = 10f64.powf(rng.gen_range(0.0..3.0));
+            let x_cap = 10f64.powf(rng.gen_range(0.0..3.0));
+            let admissible = |x: f64| (0..dof).all(|j| pair.joint_admissible(j, y, x));
+            let x_lo = y * pair.length_ratio / MAX_SPEED_RATIO;
+            let x_hi = x_cap.min(y * pair.length_ratio * MAX_SPEED_RATIO);
+            let mut candidates = vec![x_lo, x_hi];
+            for j in 0..dof {
+                for sign in [1.0, -1.0] {
+                    let (a, b, c) = (
+                        2.0 * y * d[j],
+                        -(2.0 * e[j] * y * y + sign * amax[j]),
+                        -sign * amax[j] * y,
+                    );
+                    candidates.extend(quadratic_roots(a, b, c).into_iter().flatten());
+                }
+            }
+            let best = candidates
+                .into_iter()
+                .filter(|x| *x > 0.0 && (x_lo..=x_hi).contains(x) && admissible(*x))
+                .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))));
+            assert_eq!(pair.largest_rate(y, x_cap), best, "case {case}");
+            match best {
+                Some(x) if x == x_hi => at_cap += 1,
+                Some(_) => below_cap += 1,
+                None => none += 1,
+            }
+        }
+        assert!(
+            at_cap > 1000 && below_cap > 1000 && none > 1000,
+            "{at_cap} at the cap, {below_cap} below, {none} none"
+        );
     }
 }
