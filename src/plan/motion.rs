@@ -158,6 +158,28 @@ impl ClearanceCache {
 /// chord of a 0.1 rad circular arc is within 0.05 % of the arc.
 const ARC_JOINT_STEP: f64 = 0.1;
 
+/// The points `a + (i/k)(b − a)`, `i = 1..=k` (exactly `b` last), into `out`.
+fn push_joint_waypoints(
+    a: &[f64; MAX_DOF],
+    b: &[f64; MAX_DOF],
+    k: usize,
+    dof: usize,
+    out: &mut Vec<[f64; MAX_DOF]>,
+) {
+    for i in 1..=k {
+        let s = i as f64 / k as f64;
+        let mut w = *a;
+        for j in 0..dof {
+            w[j] = if s >= 1.0 {
+                b[j]
+            } else {
+                a[j] + (b[j] - a[j]) * s
+            };
+        }
+        out.push(w);
+    }
+}
+
 /// max_j |a_j − b_j|
 fn jump(a: &[f64; MAX_DOF], b: &[f64; MAX_DOF], dof: usize) -> f64 {
     (0..dof).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max)
@@ -321,9 +343,7 @@ impl<'a> Motion<'a> {
     ) -> Option<State> {
         let dof = self.space.dof;
         let k = match to {
-            Target::Joints(q) => (jump(&from.q, q, dof) / self.cfg.max_joint_jump)
-                .ceil()
-                .max(1.0) as usize,
+            Target::Joints(q) => self.joint_pieces(&from.q, q),
             Target::Pose { p, n, rot } => {
                 let dp = (from.p - p).norm();
                 let ang = match rot {
@@ -354,12 +374,7 @@ impl<'a> Motion<'a> {
                 return None;
             }
             self.waypoints.truncate(1);
-            for i in 1..=k {
-                match self.space.interpolate(from, to, i as f64 / k as f64) {
-                    Target::Joints(w) => self.waypoints.push(w),
-                    Target::Pose { .. } => unreachable!("a joint target interpolates in joints"),
-                }
-            }
+            push_joint_waypoints(&from.q, q, k, dof, &mut self.waypoints);
             self.remember_proven();
             out.extend_from_slice(&self.waypoints[1..]);
             return Some(self.state_from_q(&q[..dof]));
@@ -411,6 +426,27 @@ impl<'a> Motion<'a> {
         }
         out.extend_from_slice(&self.waypoints[1..]);
         Some(prev)
+    }
+
+    /// How many pieces of at most `max_joint_jump` the joint segment `a → b` is cut into.
+    fn joint_pieces(&self, a: &[f64; MAX_DOF], b: &[f64; MAX_DOF]) -> usize {
+        (jump(a, b, self.space.dof) / self.cfg.max_joint_jump)
+            .ceil()
+            .max(1.0) as usize
+    }
+
+    /// The swing gripper's arc along the joint segment `a → b` as [`Self::edge`] would
+    /// return it (the same waypoints), known before any check; `scratch` is overwritten.
+    pub fn joint_segment_arc(
+        &self,
+        a: &[f64; MAX_DOF],
+        b: &[f64; MAX_DOF],
+        scratch: &mut Vec<[f64; MAX_DOF]>,
+    ) -> f64 {
+        scratch.clear();
+        scratch.push(*a);
+        push_joint_waypoints(a, b, self.joint_pieces(a, b), self.space.dof, scratch);
+        self.tip_arc(scratch)
     }
 
     /// IK-continuous states from s0 (state `prev`) to s1, bisecting where a joint jumps.

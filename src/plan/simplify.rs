@@ -41,13 +41,20 @@ pub fn shortcut(
     while i + 1 < vertices.len() {
         let mut found = None;
         for j in (i + 2..vertices.len()).rev() {
+            let t = motion.space.target_of(&vertices[j]);
+            let budget = arc[vertex_path_index[j]] - arc[vertex_path_index[i]] + 1e-9;
+            // A joint-space edge's arc is known before its checks (6D joint space: a quarter
+            // of the shortcut's checks went to edges that then swung too far).
+            if let Target::Joints(q) = &t
+                && motion.joint_segment_arc(&vertices[i].q, q, &mut buf) > budget
+            {
+                continue;
+            }
             buf.clear();
             buf.push(vertices[i].q);
-            let t = motion.space.target_of(&vertices[j]);
             if let Some(st) = motion.edge(&vertices[i], &t, &mut buf)
                 && same_q(&st.q, &vertices[j].q, motion.space.dof)
-                && motion.tip_arc(&buf)
-                    <= arc[vertex_path_index[j]] - arc[vertex_path_index[i]] + 1e-9
+                && (matches!(t, Target::Joints(_)) || motion.tip_arc(&buf) <= budget)
             {
                 found = Some(j);
                 break;
