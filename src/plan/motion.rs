@@ -97,6 +97,9 @@ pub struct Motion<'a> {
     proven: HashSet<SegmentKey, FixedState>,
     /// The last free edge ends' clearances (see `refill_end_clearances`).
     clearance_cache: ClearanceCache,
+    /// After `advance_along_polyline` found a collision: the segment of `waypoints` holding
+    /// the colliding check.
+    failed_segment: usize,
     /// Measure IK and collision time (costs two clock reads per call).
     pub timed: bool,
 }
@@ -206,6 +209,7 @@ impl<'a> Motion<'a> {
             seg_motion: Vec::new(),
             proven: HashSet::default(),
             clearance_cache: ClearanceCache::default(),
+            failed_segment: 0,
             timed: false,
         }
     }
@@ -342,8 +346,85 @@ impl<'a> Motion<'a> {
         out: &mut Vec<[f64; MAX_DOF]>,
     ) -> Option<State> {
         let dof = self.space.dof;
+        if let Target::Joints(q) = to {
+            // A joint segment: the lerps of two configurations within the (box) limits are
+            // within them, and only the end needs its grasp frame (FK).
+            if !self.robot.within_limits(&q[..dof]) {
+                self.stats.edges_unreachable += 1;
+                return None;
+            }
+            // Advanced along as the one straight segment it is, then cut into its waypoints.
+            self.waypoints.clear();
+            self.waypoints.push(from.q);
+            self.waypoints.push(*q);
+            if !self.advance_along_polyline() {
+                self.stats.edges_colliding += 1;
+                return None;
+            }
+            self.waypoints.truncate(1);
+            push_joint_waypoints(
+                &from.q,
+                q,
+                self.joint_pieces(&from.q, q),
+                dof,
+                &mut self.waypoints,
+            );
+            self.remember_proven();
+            out.extend_from_slice(&self.waypoints[1..]);
+            return Some(self.state_from_q(&q[..dof]));
+        }
+        let st = self.task_waypoints(from, to)?;
+        if !self.polyline_free() {
+            self.stats.edges_colliding += 1;
+            return None;
+        }
+        out.extend_from_slice(&self.waypoints[1..]);
+        Some(st)
+    }
+
+    /// [`Self::edge`] without its checks: appends the waypoints after `from` to `out` and
+    /// returns the state reached, or `None` if IK fails or jumps. Check the result with
+    /// [`Self::chain_free`].
+    pub fn edge_waypoints(
+        &mut self,
+        from: &State,
+        to: &Target,
+        out: &mut Vec<[f64; MAX_DOF]>,
+    ) -> Option<State> {
+        let dof = self.space.dof;
+        if let Target::Joints(q) = to {
+            if !self.robot.within_limits(&q[..dof]) {
+                self.stats.edges_unreachable += 1;
+                return None;
+            }
+            push_joint_waypoints(&from.q, q, self.joint_pieces(&from.q, q), dof, out);
+            return Some(self.state_from_q(&q[..dof]));
+        }
+        let st = self.task_waypoints(from, to)?;
+        out.extend_from_slice(&self.waypoints[1..]);
+        Some(st)
+    }
+
+    /// Conservative advancement along the joint polyline `path` (its first point known free)
+    /// as one edge, remembering its segments as proven; `Err(segment)`: the segment of
+    /// `path` holding a colliding check.
+    pub fn chain_free(&mut self, path: &[[f64; MAX_DOF]]) -> Result<(), usize> {
+        self.waypoints.clear();
+        self.waypoints.extend_from_slice(path);
+        if self.polyline_free() {
+            Ok(())
+        } else {
+            self.stats.edges_colliding += 1;
+            Err(self.failed_segment)
+        }
+    }
+
+    /// The IK-continuous joint waypoints of the task-space edge `from → to` into `waypoints`
+    /// (from `from.q`), interpolated `task_step` / `angle_step` apart, and the state reached;
+    /// `None` if IK fails or jumps (no check).
+    fn task_waypoints(&mut self, from: &State, to: &Target) -> Option<State> {
         let k = match to {
-            Target::Joints(q) => self.joint_pieces(&from.q, q),
+            Target::Joints(_) => unreachable!("a joint target is a joint segment"),
             Target::Pose { p, n, rot } => {
                 let dp = (from.p - p).norm();
                 let ang = match rot {
@@ -360,25 +441,6 @@ impl<'a> Motion<'a> {
         };
         self.waypoints.clear();
         self.waypoints.push(from.q);
-        if let Target::Joints(q) = to {
-            // A joint segment: the lerps of two configurations within the (box) limits are
-            // within them, and only the end needs its grasp frame (FK).
-            if !self.robot.within_limits(&q[..dof]) {
-                self.stats.edges_unreachable += 1;
-                return None;
-            }
-            // Advanced along as the one straight segment it is, then cut into its waypoints.
-            self.waypoints.push(*q);
-            if !self.advance_along_polyline() {
-                self.stats.edges_colliding += 1;
-                return None;
-            }
-            self.waypoints.truncate(1);
-            push_joint_waypoints(&from.q, q, k, dof, &mut self.waypoints);
-            self.remember_proven();
-            out.extend_from_slice(&self.waypoints[1..]);
-            return Some(self.state_from_q(&q[..dof]));
-        }
         let mut prev = *from;
         let mut chained = true;
         for i in 1..=k {
@@ -420,11 +482,6 @@ impl<'a> Motion<'a> {
             self.stats.joint_fallbacks += 1;
             prev = st;
         }
-        if !self.polyline_free() {
-            self.stats.edges_colliding += 1;
-            return None;
-        }
-        out.extend_from_slice(&self.waypoints[1..]);
         Some(prev)
     }
 
@@ -510,13 +567,15 @@ impl<'a> Motion<'a> {
         // The end first, with its clearances kept for the last stride.
         let cap = 0.05; // beyond 5 cm the sphere bounds suffice (measured: fewer instructions than 0.1 or 0.25)
         let last = self.waypoints[n - 1];
+        self.failed_segment = n - 2;
         if !self.refill_end_clearances(&last, cap) {
             return false;
         }
         std::mem::swap(&mut self.clear_end, &mut self.clear_b);
         if total > self.cfg.sweep {
             let mid = self.point_at(&seg_sweep, 0.5 * total);
-            if !self.collision_free(&mid[..self.space.dof]) {
+            self.failed_segment = mid.0;
+            if !self.collision_free(&self.point_on(mid)[..self.space.dof]) {
                 return false;
             }
         }
@@ -532,6 +591,7 @@ impl<'a> Motion<'a> {
         // joint space, 9 % (5D) and 13 % (6D) in task space; the bolder 2·c_A costs 3–10 %
         // more (B is rarely as clear as A).
         let first = self.waypoints[0];
+        self.failed_segment = 0;
         if !self.refill_end_clearances(&first, cap) {
             return false;
         }
@@ -544,6 +604,7 @@ impl<'a> Motion<'a> {
             let b = match optimistic {
                 Some(b) => {
                     if !self.refill_clearances(&self.point_on(b), cap) {
+                        self.failed_segment = b.0;
                         return false;
                     }
                     b
@@ -571,6 +632,7 @@ impl<'a> Motion<'a> {
                 return true; // the checked end is within the safe stride
             };
             if !self.refill_clearances(&self.point_on(s), cap) {
+                self.failed_segment = s.0;
                 return false;
             }
             std::mem::swap(&mut self.clear_a, &mut self.clear_b);
@@ -715,8 +777,8 @@ impl<'a> Motion<'a> {
         free
     }
 
-    /// The configuration `d` metres of sweep along the waypoint polyline.
-    fn point_at(&self, seg_sweep: &[f64], mut d: f64) -> [f64; MAX_DOF] {
+    /// The walk position `d` metres of sweep along the waypoint polyline.
+    fn point_at(&self, seg_sweep: &[f64], mut d: f64) -> (usize, f64) {
         for (i, s) in seg_sweep.iter().enumerate() {
             if d <= *s || i + 1 == seg_sweep.len() {
                 let f = if *s > 0.0 {
@@ -724,16 +786,11 @@ impl<'a> Motion<'a> {
                 } else {
                     1.0
                 };
-                let (a, b) = (self.waypoints[i], self.waypoints[i + 1]);
-                let mut q = [0.0; MAX_DOF];
-                for j in 0..self.space.dof {
-                    q[j] = a[j] + (b[j] - a[j]) * f;
-                }
-                return q;
+                return (i, f);
             }
             d -= s;
         }
-        self.waypoints[self.waypoints.len() - 1]
+        self.end_point()
     }
 
     /// The safety net on an assembled path: every segment must be one that an edge or

@@ -110,7 +110,7 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
     let goal = *sc.vertices.last()?;
     let mut targets = Vec::with_capacity(n);
     let mut previous: Vec<Target> = Vec::with_capacity(n);
-    // After each piece validated in the last round: the length of `buf` and the state.
+    // After each piece's IK in the last round: the length of `buf` and the state.
     let mut validated: Vec<(usize, State)> = Vec::with_capacity(n);
     let mut buf = vec![start.q];
     let mut last_failure = None;
@@ -141,7 +141,7 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
         }
         // Raised weights move the curve only near them (a B-spline's local support): the
         // pieces before the first changed target are the same edges from the same states as
-        // in the last round, so their validation is kept, not repeated.
+        // in the last round, so their IK is kept, not repeated.
         let same = targets
             .iter()
             .zip(&previous)
@@ -158,9 +158,13 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
                 start
             }
         };
+        // Every piece's IK waypoints first, then one conservative advancement along all of
+        // them: a round whose IK fails (most failing rounds on the paper worlds) costs no
+        // check, and the checks are spaced by clearance along the whole curve instead of at
+        // least one per piece.
         let mut failed = None;
         for (k, t) in targets.iter().enumerate().skip(validated.len()) {
-            match motion.edge(&prev, t, &mut buf) {
+            match motion.edge_waypoints(&prev, t, &mut buf) {
                 Some(st) => {
                     prev = st;
                     validated.push((buf.len(), st));
@@ -170,6 +174,12 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
                     break;
                 }
             }
+        }
+        if failed.is_none()
+            && let Err(segment) = motion.chain_free(&buf)
+        {
+            // Piece k holds the segments from its first waypoint's predecessor on.
+            failed = Some(validated.partition_point(|(len, _)| len - 1 <= segment));
         }
         match failed {
             None if same_q(&prev.q, &goal.q, motion.space.dof) => {
