@@ -833,33 +833,37 @@ mod tests {
     /// The final safety net passes segments that a polyline check proved free without new
     /// checks, and checks (and rejects) a segment nobody proved: here the straight joint
     /// segment between free foothold configurations of S1, which runs through a pole.
-    #[test]
-    fn proven_path_check_skips_proven_segments_and_rejects_an_unchecked_colliding_one() {
+    /// A joint-space motion validator for paper-5d S1 and a free IK solution at each end:
+    /// the straight joint segment between them runs through a pole.
+    fn s1_motion(robot: &Robot) -> (Motion<'_>, [f64; MAX_DOF], [f64; MAX_DOF]) {
         let world = World::load("paper-5d").unwrap();
-        let robot = Robot::builtin("climbot5d").unwrap();
         let req = StepRequest::from_step(world.step("S1").unwrap());
-        let checker = Checker::new(&robot, &world, req.base, req.base_foothold, 0.005);
+        let checker = Checker::new(robot, &world, req.base, req.base_foothold, 0.005);
         let mut motion = Motion::new(
-            &robot,
+            robot,
             checker,
-            Space::new(&robot, SpaceKind::Joint),
+            Space::new(robot, SpaceKind::Joint),
             MotionConfig::default(),
         );
         let inv = world.footholds[req.base_foothold].frame.inverse();
-        let free_ik = |motion: &mut Motion, fh: usize| -> Vec<[f64; MAX_DOF]> {
-            robot
+        let mut free_ik = |fh: usize| -> [f64; MAX_DOF] {
+            let q = robot
                 .ik_all(req.base, &(inv * world.footholds[fh].frame))
                 .into_iter()
-                .filter(|q| motion.collision_free(q))
-                .map(|q| {
-                    let mut a = [0.0; MAX_DOF];
-                    a[..q.len()].copy_from_slice(&q);
-                    a
-                })
-                .collect()
+                .find(|q| motion.collision_free(q))
+                .unwrap();
+            let mut a = [0.0; MAX_DOF];
+            a[..q.len()].copy_from_slice(&q);
+            a
         };
-        let (starts, goals) = (free_ik(&mut motion, req.from), free_ik(&mut motion, req.to));
-        let (s, g) = (starts[0], goals[0]);
+        let (s, g) = (free_ik(req.from), free_ik(req.to));
+        (motion, s, g)
+    }
+
+    #[test]
+    fn proven_path_check_skips_proven_segments_and_rejects_an_unchecked_colliding_one() {
+        let robot = Robot::builtin("climbot5d").unwrap();
+        let (mut motion, s, g) = s1_motion(&robot);
         assert!(!motion.proven_path_free(&[s, g]));
         assert_eq!(motion.stats.unproven_segments, 1);
 
@@ -871,5 +875,44 @@ mod tests {
         assert!(motion.proven_path_free(&[near, s]));
         assert_eq!(motion.stats.state_checks, checks);
         assert_eq!(motion.stats.unproven_segments, 1);
+    }
+
+    /// A chain check that fails names a segment that does hold a colliding configuration,
+    /// and not one before the first that collides: the colliding straight segment of S1 cut
+    /// into free pieces up to just before its first colliding sample, then four more.
+    #[test]
+    fn a_failed_chain_check_names_a_segment_that_collides() {
+        let robot = Robot::builtin("climbot5d").unwrap();
+        let (mut motion, s, g) = s1_motion(&robot);
+        let at = |t: f64| {
+            let mut q = s;
+            for j in 0..MAX_DOF {
+                q[j] = s[j] + (g[j] - s[j]) * t;
+            }
+            q
+        };
+        let first = (1..=1000)
+            .map(|k| k as f64 / 1000.0)
+            .find(|t| !motion.collision_free(&at(*t)[..robot.dof()]))
+            .unwrap();
+        let mut params = vec![0.0, 0.25 * first, 0.5 * first, 0.75 * first, 0.95 * first];
+        params.extend((1..=4).map(|k| first + (1.0 - first) * k as f64 / 4.0));
+        let path: Vec<[f64; MAX_DOF]> = params.iter().map(|t| at(*t)).collect();
+        let n = path.len() - 1;
+        let segment = motion.chain_free(&path).unwrap_err();
+        let mut collides = |i: usize| {
+            (0..=200).any(|k| {
+                let f = k as f64 / 200.0;
+                let q: Vec<f64> = (0..robot.dof())
+                    .map(|j| path[i][j] + (path[i + 1][j] - path[i][j]) * f)
+                    .collect();
+                !motion.collision_free(&q)
+            })
+        };
+        assert!(collides(segment), "segment {segment} of {n} is free");
+        // Every check of the walk before the failing one was free, so it cannot name a
+        // segment before the first that collides.
+        let first_colliding = (0..n).find(|&i| collides(i)).unwrap();
+        assert!(segment >= first_colliding);
     }
 }
