@@ -347,12 +347,7 @@ impl<'a> Motion<'a> {
     ) -> Option<State> {
         let dof = self.space.dof;
         if let Target::Joints(q) = to {
-            // A joint segment: the lerps of two configurations within the (box) limits are
-            // within them, and only the end needs its grasp frame (FK).
-            if !self.robot.within_limits(&q[..dof]) {
-                self.stats.edges_unreachable += 1;
-                return None;
-            }
+            self.reachable_joints(q)?;
             // Advanced along as the one straight segment it is, then cut into its waypoints.
             self.waypoints.clear();
             self.waypoints.push(from.q);
@@ -393,16 +388,24 @@ impl<'a> Motion<'a> {
     ) -> Option<State> {
         let dof = self.space.dof;
         if let Target::Joints(q) = to {
-            if !self.robot.within_limits(&q[..dof]) {
-                self.stats.edges_unreachable += 1;
-                return None;
-            }
+            self.reachable_joints(q)?;
             push_joint_waypoints(&from.q, q, self.joint_pieces(&from.q, q), dof, out);
             return Some(self.state_from_q(&q[..dof]));
         }
         let st = self.task_waypoints(from, to)?;
         out.extend_from_slice(&self.waypoints[1..]);
         Some(st)
+    }
+
+    /// A joint target is reached by a straight joint segment: the lerps of two
+    /// configurations within the (box) limits are within them, and only the end needs its
+    /// grasp frame (FK). `None` (counted unreachable) outside the limits.
+    fn reachable_joints(&mut self, q: &[f64; MAX_DOF]) -> Option<()> {
+        let ok = self.robot.within_limits(&q[..self.space.dof]);
+        if !ok {
+            self.stats.edges_unreachable += 1;
+        }
+        ok.then_some(())
     }
 
     /// Conservative advancement along the joint polyline `path` (its first point known free)
