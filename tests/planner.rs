@@ -163,6 +163,12 @@ fn planner_on(world: &str, space: SpaceKind, exact_seeds: u64) {
                 continue;
             };
             ok += 1;
+            // Every stage proves what it emits: the final safety net finds nothing to check.
+            assert_eq!(
+                p.motion.unproven_segments, 0,
+                "{} seed {seed}: unproven segments",
+                req.id
+            );
             raw += p.raw_length_m;
             smooth += p.smoothed_length_m;
             assert!(
