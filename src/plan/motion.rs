@@ -377,6 +377,38 @@ impl<'a> Motion<'a> {
         Some(st)
     }
 
+    /// [`Self::edge`] onto the state `exact` (RRT-Connect connecting to the other tree's
+    /// node), which it returns as it is. Where the task-space interpolation ends on another
+    /// IK branch (the two trees grew on different branches), the edge is the straight joint
+    /// segment to `exact.q` instead, the joint fallback: decided before any check, so a
+    /// branch mismatch costs no check and does not trap the connection.
+    pub fn edge_onto(
+        &mut self,
+        from: &State,
+        exact: &State,
+        out: &mut Vec<[f64; MAX_DOF]>,
+    ) -> Option<State> {
+        let to = self.space.target_of(exact);
+        if let Target::Pose { .. } = to {
+            let st = self.task_waypoints(from, &to)?;
+            if jump(&st.q, &exact.q, self.space.dof) <= 1e-6 {
+                if !self.polyline_free() {
+                    self.stats.edges_colliding += 1;
+                    return None;
+                }
+                out.extend_from_slice(&self.waypoints[1..]);
+                return Some(*exact);
+            }
+            if !self.cfg.joint_fallback {
+                self.stats.edges_branch_jump += 1;
+                return None;
+            }
+            self.stats.joint_fallbacks += 1;
+        }
+        self.edge(from, &Target::Joints(exact.q), out)?;
+        Some(*exact)
+    }
+
     /// [`Self::edge`] without its checks: appends the waypoints after `from` to `out` and
     /// returns the state reached, or `None` if IK fails or jumps. Check the result with
     /// [`Self::chain_free`].
@@ -917,5 +949,70 @@ mod tests {
         // segment before the first that collides.
         let first_colliding = (0..n).find(|&i| collides(i)).unwrap();
         assert!(segment >= first_colliding);
+    }
+
+    /// RRT-Connect reaching the other tree's node on another IK branch: `edge` lands on its
+    /// own branch (the old trap), `edge_onto` returns the node itself, through the straight
+    /// joint segment to its configuration. Random free Climbot-6D poses of paper-6d S1 with
+    /// two IK solutions joined by a free joint segment.
+    #[test]
+    fn a_connection_onto_another_ik_branch_is_a_joint_segment_ending_on_the_node() {
+        use rand::{Rng, SeedableRng};
+        let robot = Robot::builtin("climbot6d").unwrap();
+        let world = World::load("paper-6d").unwrap();
+        let req = StepRequest::from_step(world.step("S1").unwrap());
+        let checker = Checker::new(&robot, &world, req.base, req.base_foothold, 0.005);
+        let space = Space::new(&robot, SpaceKind::Task);
+        let mut motion = Motion::new(&robot, checker, space, MotionConfig::default());
+        let dof = robot.dof();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut cases = 0;
+        for _ in 0..4000 {
+            let qa: Vec<f64> = robot
+                .joints
+                .iter()
+                .map(|j| rng.gen_range(j.lower..j.upper))
+                .collect();
+            if !motion.collision_free(&qa) {
+                continue;
+            }
+            let pose = robot.swing_pose(req.base, &qa);
+            let from = motion.state_from_q(&qa);
+            let Some(qb) = robot.ik_all(req.base, &pose).into_iter().find(|qb| {
+                let b = motion.state_from_q(qb);
+                jump(&from.q, &b.q, dof) > 0.1 && motion.joint_path_free(&[from.q, b.q])
+            }) else {
+                continue;
+            };
+            let node = motion.state_from_q(&qb);
+            let mut out = Vec::new();
+            let own = motion.edge(&from, &motion.space.target_of(&node), &mut out);
+            assert!(own.is_none_or(|st| jump(&st.q, &node.q, dof) > 1e-6));
+            out.clear();
+            let fallbacks = motion.stats.joint_fallbacks;
+            let st = motion.edge_onto(&from, &node, &mut out).unwrap();
+            assert_eq!(st.q, node.q);
+            assert_eq!(out.last(), Some(&node.q));
+            assert_eq!(motion.stats.joint_fallbacks, fallbacks + 1);
+            // A straight joint segment: every waypoint is on the line from `from.q`.
+            let k = (0..dof)
+                .max_by(|&x, &y| {
+                    let d = |j: usize| (node.q[j] - from.q[j]).abs();
+                    d(x).total_cmp(&d(y))
+                })
+                .unwrap();
+            for w in &out {
+                let t = (w[k] - from.q[k]) / (node.q[k] - from.q[k]);
+                for (j, x) in w.iter().enumerate().take(dof) {
+                    let on_line = from.q[j] + t * (node.q[j] - from.q[j]);
+                    assert!((x - on_line).abs() < 1e-9);
+                }
+            }
+            cases += 1;
+            if cases == 20 {
+                break;
+            }
+        }
+        assert_eq!(cases, 20, "too few poses with two free joined IK branches");
     }
 }
