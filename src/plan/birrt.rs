@@ -5,6 +5,12 @@
 //! RRT-Connect: extend one tree toward the sample, greedily connect the other tree to the
 //! new node, then swap the trees' roles every iteration.
 //!
+//! Line 4 of Algorithm 2 grows `T_a` by `Connect` too (Kuffner and LaValle's ConCon); this
+//! extends it by one step (ExtCon). Measured with callgrind over the bench's first 10 runs,
+//! median instructions per plan, ConCon against ExtCon: task space 15.1 M vs 8.9 M
+//! (paper-5d) and 17.2 M vs 14.8 M (paper-6d), joint space 5.1 M vs 3.4 M and 6.9 M vs
+//! 3.1 M. Greedy branches toward random samples are validated and then mostly unused.
+//!
 //! In task space the trees' nodes are poses with their IK solutions, and the two trees can
 //! grow on different IK branches; the connection then lands on the other tree's node
 //! through a straight joint segment (`Motion::edge_onto`) instead of being trapped there.
