@@ -12,7 +12,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use super::segment::segment_distance_squared;
 use super::sphere_clip::clip_segment_to_sphere;
 use crate::robot::capsule::Capsule;
-use crate::robot::{MAX_DOF, Robot};
+use crate::robot::{JointScrew, MAX_DOF, Robot};
 use crate::world::{Gripper, World};
 
 /// Slack (m) added to every bound before it culls a pair: rounding in a bound or in an exact
@@ -173,6 +173,16 @@ pub struct Checker {
     held_pole: usize,
     n_links: usize,
     poses: Vec<Isometry3<f64>>,
+    /// The configuration `poses` are at (its first `n_joints` values), if any.
+    posed: Option<[f64; MAX_DOF]>,
+    /// Per link sphere: the moving joints between the base and its link, nearest the base
+    /// first, and how far its capsules' segments reach from its centre (`motion_bounds`).
+    chains: Vec<Vec<usize>>,
+    segment_radii: Vec<f64>,
+    /// Per self link pair: its link sphere farther from the base and the joints between the
+    /// two, nearest the base first (`None` where neither chain contains the other).
+    pair_chains: Vec<Option<(usize, Vec<usize>)>>,
+    screws: [JointScrew; MAX_DOF],
     /// `capsules` in the base frame; a link's are placed only when a bound needs them.
     world_caps: Vec<PlacedCapsule>,
     /// Per link sphere: whether its `world_caps` are placed for the current configuration.
@@ -315,7 +325,44 @@ impl Checker {
             }
         }
         let (n, n_poles) = (capsules.len(), poles.len());
+        let link_chains = robot.link_chains(base);
+        let chains: Vec<Vec<usize>> = link_spheres
+            .iter()
+            .map(|s| link_chains[s.link].clone())
+            .collect();
+        let pair_chains = self_link_pairs
+            .iter()
+            .map(|&(a, b)| {
+                let (a, b) = (a as usize, b as usize);
+                let (ca, cb) = (&chains[a], &chains[b]);
+                if cb.starts_with(ca) {
+                    Some((b, cb[ca.len()..].to_vec()))
+                } else if ca.starts_with(cb) {
+                    Some((a, ca[cb.len()..].to_vec()))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let segment_radii = link_spheres
+            .iter()
+            .map(|s| {
+                capsules[s.start..s.end]
+                    .iter()
+                    .map(|c| {
+                        (c.local.a - s.centre)
+                            .norm()
+                            .max((c.local.b - s.centre).norm())
+                    })
+                    .fold(0.0, f64::max)
+            })
+            .collect();
         Checker {
+            posed: None,
+            pair_chains,
+            chains,
+            segment_radii,
+            screws: [JointScrew::default(); MAX_DOF],
             base,
             margin,
             base_frame,
@@ -355,6 +402,9 @@ impl Checker {
     fn place(&mut self, robot: &Robot, q: &[f64]) {
         debug_assert_eq!(self.poses.len(), self.n_links);
         robot.link_poses_into(self.base, q, &mut self.poses);
+        let mut at = [0.0; MAX_DOF];
+        at[..q.len()].copy_from_slice(q);
+        self.posed = Some(at);
         for ((c, s), placed) in self
             .centres
             .iter_mut()
@@ -406,6 +456,73 @@ impl Checker {
     /// Motion bounds of `clearances`' entries (see `rates`).
     pub fn rates(&self) -> &[[f64; MAX_DOF]] {
         &self.rates
+    }
+
+    /// How far each of `clearances`' entries can move along the straight joint segment
+    /// `q + σ·dq`, σ ∈ [0, s]: a path length of at most `s·v[k] + s²·w[k]/2` (and at most
+    /// `s·rates()[k]·|dq|`, which this does not repeat). For a link (vs the poles), at `q`
+    /// its rigid velocity field is `v(p) = v_c + ω × (p − c)` (c its sphere's centre), so its
+    /// segments move at most `v = |v_c| + |ω|·ρ` (ρ their reach from c) at first. With the
+    /// joint rates constant, a point's acceleration is `Σ_ij dq_i dq_j ∂²p/∂q_i∂q_j`, whose
+    /// (i, j) term is bounded by the distance from the axis of whichever of i, j is farther
+    /// from the base (an axis beyond joint i turns rigidly with it; `rates()` bounds those
+    /// distances): `w = Σ_j |dq_j| R_j (|dq_j| + 2 Σ_{i before j} |dq_i|)`. The velocities
+    /// cancel where joints turn against each other (a straight task-space line), which the
+    /// static rate `Σ |dq_j| R_j` cannot see. A self pair: the same for its far link relative
+    /// to the near one, through the joints between them.
+    pub fn motion_bounds(
+        &mut self,
+        robot: &Robot,
+        q: &[f64],
+        dq: &[f64],
+        v: &mut Vec<f64>,
+        w: &mut Vec<f64>,
+    ) {
+        if self.posed.is_none_or(|p| p[..q.len()] != *q) {
+            self.place(robot, q);
+        }
+        robot.joint_screws_into(self.base, &self.poses, &mut self.screws);
+        // Joint j's share of a rigid velocity field: ω_j = dq_j·axis_j, and v_j(p) = ω_j × p +
+        // pivot_j × ω_j, so a set of joints moves p at (Σ ω_j) × p + Σ pivot_j × ω_j.
+        let mut spin = [Vector3::zeros(); MAX_DOF];
+        let mut shift = [Vector3::zeros(); MAX_DOF];
+        for j in 0..q.len() {
+            spin[j] = self.screws[j].axis * dq[j];
+            shift[j] = self.screws[j].pivot.cross(&spin[j]);
+        }
+        v.clear();
+        w.clear();
+        let n = self.link_spheres.len();
+        for k in 0..n + self.pair_chains.len() {
+            // A link moves through its chain; a pair's far link relative to the near one
+            // through the joints between them (its velocity less the near link's rigid
+            // velocity field at the same point).
+            let (far, joints) = if k < n {
+                (k, &self.chains[k][..])
+            } else {
+                match &self.pair_chains[k - n] {
+                    Some((far, joints)) => (*far, &joints[..]),
+                    None => {
+                        let row = &self.rates[k];
+                        v.push((0..q.len()).map(|j| dq[j].abs() * row[j]).sum());
+                        w.push(0.0);
+                        continue;
+                    }
+                }
+            };
+            let (mut omega, mut offset) = (Vector3::zeros(), Vector3::zeros());
+            let (mut before, mut accel) = (0.0, 0.0);
+            for &j in joints {
+                omega += spin[j];
+                offset += shift[j];
+                let a = dq[j].abs();
+                accel += a * self.rates[far][j] * (a + 2.0 * before);
+                before += a;
+            }
+            let vc = omega.cross(&self.centres[far].coords) + offset;
+            v.push(vc.norm() + omega.norm() * self.segment_radii[far]);
+            w.push(accel);
+        }
     }
 
     /// Lower bounds of the clearance of every link against the poles and of every self link
@@ -579,6 +696,109 @@ impl Checker {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    /// `motion_bounds` bounds the motion: along a straight joint segment from random
+    /// configurations (in 100 steps), the path of every capsule segment end and midpoint of
+    /// a link up to σ (of a self pair's far link, in the near link's frame) is at most
+    /// `σ·v + σ²·w/2`, for every σ. On those segments the bound at σ = 1/4 is also well below
+    /// the static rate's (the first-order term sees the joints' velocities cancel).
+    #[test]
+    fn motion_bounds_bound_every_capsule_path_on_random_straight_segments() {
+        for (world, robot) in [("paper-5d", "climbot5d"), ("paper-6d", "climbot6d")] {
+            let w = World::load(world).unwrap();
+            let r = Robot::builtin(robot).unwrap();
+            let dof = r.dof();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+            let mut ratios = Vec::new();
+            for s in &w.steps {
+                let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
+                let n = c.link_spheres.len();
+                // Entry k's moving link sphere and the link sphere its motion is seen from.
+                let entries: Vec<(usize, Option<usize>)> = (0..n)
+                    .map(|k| (k, None))
+                    .chain(
+                        c.self_link_pairs
+                            .iter()
+                            .zip(&c.pair_chains)
+                            .map(|(&(a, b), pc)| {
+                                let far = pc.as_ref().unwrap().0;
+                                let near = if far == a as usize { b } else { a };
+                                (far, Some(near as usize))
+                            }),
+                    )
+                    .collect();
+                let (mut v, mut acc) = (Vec::new(), Vec::new());
+                for _ in 0..100 {
+                    let qa: Vec<f64> = r
+                        .joints
+                        .iter()
+                        .map(|j| rng.gen_range(j.lower..j.upper))
+                        .collect();
+                    let dq: Vec<f64> = (0..dof).map(|_| rng.gen_range(-0.3..0.3)).collect();
+                    c.motion_bounds(&r, &qa, &dq, &mut v, &mut acc);
+                    let steps = 100;
+                    // Every capsule's segment points, in the base frame and each link's.
+                    let points = |c: &mut Checker, i: usize| -> Vec<Vec<Point3<f64>>> {
+                        let q: Vec<f64> = (0..dof)
+                            .map(|j| qa[j] + dq[j] * i as f64 / steps as f64)
+                            .collect();
+                        c.clearance(&r, &q); // places every capsule
+                        let base = Isometry3::identity();
+                        std::iter::once(&base)
+                            .chain(c.link_spheres.iter().map(|ls| &c.poses[ls.link]))
+                            .map(|frame| {
+                                let inv = frame.inverse();
+                                c.world_caps
+                                    .iter()
+                                    .flat_map(|w| [w.a, w.b, nalgebra::center(&w.a, &w.b)])
+                                    .map(|p| inv * p)
+                                    .collect()
+                            })
+                            .collect()
+                    };
+                    let mut path = vec![vec![0.0; 3 * c.capsules.len()]; n + 1];
+                    let mut before = points(&mut c, 0);
+                    for i in 1..=steps {
+                        let now = points(&mut c, i);
+                        for (frame, lengths) in path.iter_mut().enumerate() {
+                            for (l, (a, b)) in lengths
+                                .iter_mut()
+                                .zip(before[frame].iter().zip(&now[frame]))
+                            {
+                                *l += (b - a).norm();
+                            }
+                        }
+                        before = now;
+                        let sigma = i as f64 / steps as f64;
+                        for (k, &(far, near)) in entries.iter().enumerate() {
+                            let ls = c.link_spheres[far];
+                            let frame = near.map_or(0, |x| x + 1);
+                            let moved = path[frame][3 * ls.start..3 * ls.end]
+                                .iter()
+                                .fold(0.0, |m: f64, x| m.max(*x));
+                            let bound = sigma * v[k] + 0.5 * sigma * sigma * acc[k];
+                            assert!(
+                                moved <= bound * (1.0 + 1e-9) + 1e-12,
+                                "{world} {}: entry {k} moved {moved} > {bound} by σ = {sigma} (q {qa:?}, dq {dq:?})",
+                                s.id
+                            );
+                            if i == steps / 4 {
+                                let fixed: f64 =
+                                    (0..dof).map(|j| dq[j].abs() * c.rates[k][j]).sum();
+                                if fixed > 1e-9 {
+                                    ratios.push(bound / (sigma * fixed));
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            ratios.sort_by(f64::total_cmp);
+            let median = ratios[ratios.len() / 2];
+            eprintln!("{robot}: bound / static rate at σ = 1/4, median {median:.3}");
+            assert!(median < 0.8, "{robot}: median ratio {median}");
+        }
+    }
 
     /// The motion rates bound the motion: between two configurations Δq apart (small, and
     /// along a straight joint segment in steps), no capsule segment end of a link moves more

@@ -93,6 +93,10 @@ pub struct Motion<'a> {
     /// Scratch of `reach`, and each entry's motion along each polyline segment.
     left: Vec<f64>,
     seg_motion: Vec<f64>,
+    /// `Checker::motion_bounds` at the walk's last checked position for the rest of its
+    /// segment: over a fraction Δ of it, entry k moves at most `Δ·near_v[k] + Δ²·near_w[k]/2`.
+    near_v: Vec<f64>,
+    near_w: Vec<f64>,
     /// Every joint segment a polyline check has proven free (exact endpoints, either order).
     proven: HashSet<SegmentKey, FixedState>,
     /// The last free edge ends' clearances (see `refill_end_clearances`).
@@ -207,6 +211,8 @@ impl<'a> Motion<'a> {
             allow: Vec::new(),
             left: Vec::new(),
             seg_motion: Vec::new(),
+            near_v: Vec::new(),
+            near_w: Vec::new(),
             proven: HashSet::default(),
             clearance_cache: ClearanceCache::default(),
             failed_segment: 0,
@@ -615,9 +621,10 @@ impl<'a> Motion<'a> {
             }
         }
         // Conservative advancement with a budget per link (vs the poles) and per self pair.
-        // Two checked configurations A and B with clearances c_A, c_B (per entry k, from
-        // its own joints' rates) prove the stretch between them free (clearance ≥ 0
-        // throughout) when entry k moves at most c_A + c_B on it: at a point s along,
+        // Two checked configurations A and B with clearances c_A, c_B (per entry k) prove
+        // the stretch between them free (clearance ≥ 0 throughout) when entry k's points
+        // travel at most c_A + c_B on it (bounded by its joints' static rates, and on the
+        // rest of A's segment also by `measure_near`'s bound at A): at a point s along,
         // clearance ≥ max(c_A − s, c_B − (L − s)) ≥ (c_A + c_B − L)/2. The next check is
         // placed optimistically at c_A + m + (c_A − m)/2 (as if B were half as far beyond
         // the margin as A), and where B turns out nearer an obstacle than that, at c_A + m,
@@ -633,6 +640,7 @@ impl<'a> Motion<'a> {
         std::mem::swap(&mut self.clear_a, &mut self.clear_b);
         self.measure_segments();
         let mut at = (0usize, 0.0f64);
+        self.measure_near(at);
         loop {
             let optimistic = self.reach_with(at, 0.5);
             let mut safe = None;
@@ -660,6 +668,7 @@ impl<'a> Motion<'a> {
                 }
                 std::mem::swap(&mut self.clear_a, &mut self.clear_b);
                 at = b;
+                self.measure_near(at);
                 continue;
             }
             // B is nearer an obstacle than A: the safe stride c_A + m (never beyond B).
@@ -672,6 +681,7 @@ impl<'a> Motion<'a> {
             }
             std::mem::swap(&mut self.clear_a, &mut self.clear_b);
             at = s;
+            self.measure_near(at);
         }
     }
 
@@ -727,6 +737,56 @@ impl<'a> Motion<'a> {
         self.seg_motion[seg * self.checker.rates().len() + k]
     }
 
+    /// The configuration-dependent motion bounds at walk position `at`, just checked (its
+    /// link poses are the checker's), for the rest of its segment. Measured over the bench's
+    /// first 10 runs (callgrind, median instructions per plan) against the static rates
+    /// alone: task space −6 % (paper-5d) and −7 % (paper-6d), with about 30 % fewer checks;
+    /// joint space −4 % and −1.5 %. The same bounds at every waypoint cut 35–40 % of the
+    /// checks but cost more than that in forward kinematics.
+    fn measure_near(&mut self, at: (usize, f64)) {
+        let q = self.point_on(at);
+        let (a, b) = (self.waypoints[at.0], self.waypoints[at.0 + 1]);
+        let dof = self.space.dof;
+        let mut dq = [0.0; MAX_DOF];
+        for j in 0..dof {
+            dq[j] = b[j] - a[j];
+        }
+        self.checker.motion_bounds(
+            self.robot,
+            &q[..dof],
+            &dq[..dof],
+            &mut self.near_v,
+            &mut self.near_w,
+        );
+    }
+
+    /// Entry `k`'s motion over a fraction `span` of segment `seg` from the walk's last
+    /// checked position in it: the smaller of the configuration-dependent and the static
+    /// bound.
+    fn near_motion(&self, seg: usize, k: usize, span: f64) -> f64 {
+        let near = span * self.near_v[k] + 0.5 * span * span * self.near_w[k];
+        near.min(span * self.segment_motion(seg, k))
+    }
+
+    /// The largest fraction of segment `seg` from the walk's last checked position over
+    /// which entry `k` moves at most `allow` by [`Self::near_motion`] (the larger of the two
+    /// bounds' spans, since it is the smaller of two increasing bounds).
+    fn near_span(&self, seg: usize, k: usize, allow: f64) -> f64 {
+        let (v, w, fixed) = (self.near_v[k], self.near_w[k], self.segment_motion(seg, k));
+        let by_fixed = if fixed > 0.0 {
+            allow / fixed
+        } else {
+            f64::INFINITY
+        };
+        // The root of w·Δ²/2 + v·Δ = allow, in the form without cancellation.
+        let by_near = if v > 0.0 || w > 0.0 {
+            2.0 * allow / (v + (v * v + 2.0 * w * allow).sqrt())
+        } else {
+            f64::INFINITY
+        };
+        by_fixed.max(by_near)
+    }
+
     /// Walking from `at`, the first position where some entry `k` has moved `allow[k]`, or
     /// `None` when the end comes first.
     fn reach(&mut self, (mut seg, mut f): (usize, f64)) -> Option<(usize, f64)> {
@@ -734,19 +794,28 @@ impl<'a> Motion<'a> {
         let mut left = std::mem::take(&mut self.left);
         left.clear();
         left.extend_from_slice(&self.allow);
+        let first = seg;
         let found = loop {
             let mut df = f64::INFINITY;
             for (k, l) in left.iter().enumerate() {
-                let m = self.segment_motion(seg, k);
-                if m > 0.0 {
-                    df = df.min(l / m);
+                if seg == first {
+                    df = df.min(self.near_span(seg, k, *l));
+                } else {
+                    let m = self.segment_motion(seg, k);
+                    if m > 0.0 {
+                        df = df.min(l / m);
+                    }
                 }
             }
             if f + df < 1.0 {
                 break Some((seg, f + df));
             }
             for (k, l) in left.iter_mut().enumerate() {
-                *l -= (1.0 - f) * self.segment_motion(seg, k);
+                *l -= if seg == first {
+                    self.near_motion(seg, k, 1.0 - f)
+                } else {
+                    (1.0 - f) * self.segment_motion(seg, k)
+                };
             }
             seg += 1;
             f = 0.0;
@@ -762,9 +831,9 @@ impl<'a> Motion<'a> {
     fn proves(&self, (sa, fa): (usize, f64), (sb, fb): (usize, f64)) -> bool {
         (0..self.clear_a.len()).all(|k| {
             let moved: f64 = if sa == sb {
-                (fb - fa) * self.segment_motion(sa, k)
+                self.near_motion(sa, k, fb - fa)
             } else {
-                (1.0 - fa) * self.segment_motion(sa, k)
+                self.near_motion(sa, k, 1.0 - fa)
                     + (sa + 1..sb).map(|s| self.segment_motion(s, k)).sum::<f64>()
                     + fb * self.segment_motion(sb, k)
             };

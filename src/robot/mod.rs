@@ -465,10 +465,54 @@ impl Robot {
         radii
     }
 
+    /// Per link, the moving joints between the base and it, nearest the base first.
+    pub fn link_chains(&self, base: Gripper) -> Vec<Vec<usize>> {
+        let tree = &self.trees[gi(base)];
+        let mut chains = vec![Vec::new(); self.links.len()];
+        for (link, parent, edge, _) in &tree.order {
+            let mut chain = chains[*parent].clone();
+            if let tree::Edge::Forward { joint, .. } | tree::Edge::Reversed { joint, .. } = edge {
+                chain.push(*joint);
+            }
+            chains[*link] = chain;
+        }
+        chains
+    }
+
+    /// Every joint's screw at the link poses `poses` (from [`Self::link_poses_into`] with the
+    /// same `base`): a point on its axis and the axis, signed so that a point p beyond the
+    /// joint (seen from `base`) moves at `Δq_j · axis × (p − pivot)`.
+    pub fn joint_screws_into(
+        &self,
+        base: Gripper,
+        poses: &[Isometry3<f64>],
+        out: &mut [JointScrew; MAX_DOF],
+    ) {
+        for (link, parent, edge, _) in &self.trees[gi(base)].order {
+            let (joint, frame, axis, sign) = match edge {
+                tree::Edge::Forward { joint, axis, .. } => (*joint, &poses[*link], axis, 1.0),
+                tree::Edge::Reversed { joint, axis, .. } => (*joint, &poses[*parent], axis, -1.0),
+                _ => continue,
+            };
+            out[joint] = JointScrew {
+                pivot: frame.translation.vector,
+                axis: frame.rotation * axis.into_inner() * sign,
+            };
+        }
+    }
+
     /// The centre of the simplified reach sphere in the base frame (eq. 8–9: (0, 0, l1)).
     pub fn reach_centre(&self) -> Point3<f64> {
         Point3::new(0.0, 0.0, self.dims.l1)
     }
+}
+
+/// A revolute joint's axis at one configuration: a point on it and its signed unit direction
+/// (see [`Robot::joint_screws_into`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct JointScrew {
+    pub pivot: Vector3<f64>,
+    pub axis: Vector3<f64>,
 }
 
 /// The nearest of several configurations to `reference` (largest joint difference).
