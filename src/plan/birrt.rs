@@ -231,6 +231,21 @@ pub fn plan<R: Rng>(
         scratch: Vec::new(),
         nearest_time: Duration::ZERO,
     };
+    // The straight edge between the roots first: where it is free no tree is grown, and the
+    // path is the one the shortcut would have reduced any tree path to. Where it is not, it
+    // usually fails at its end or middle check (see `Motion::advance_along_polyline`).
+    if let Some(reached) = g.motion.edge_onto(&start, &goal, &mut g.scratch) {
+        let mut joint_path = vec![start.q];
+        joint_path.extend_from_slice(&g.scratch);
+        stats.tree_nodes = 2;
+        return Ok(BiRrtResult {
+            vertex_path_index: vec![0, joint_path.len() - 1],
+            joint_path,
+            vertices: vec![start, reached],
+            stats,
+            tree_edges: [vec![[start.p, goal.p]], Vec::new()],
+        });
+    }
     loop {
         let nodes = trees[0].nodes.len() + trees[1].nodes.len();
         stats.tree_nodes = nodes as u64;

@@ -398,6 +398,11 @@ impl<'a> Motion<'a> {
         if let Target::Pose { .. } = to {
             let st = self.task_waypoints(from, &to)?;
             if jump(&st.q, &exact.q, self.space.dof) <= 1e-6 {
+                // Validated as ending on the node itself, so the path through it has no
+                // segment left unproven (IK of the node's pose may differ in the last bits).
+                if let Some(last) = self.waypoints.last_mut() {
+                    *last = exact.q;
+                }
                 if !self.polyline_free() {
                     self.stats.edges_colliding += 1;
                     return None;
