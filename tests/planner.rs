@@ -241,7 +241,7 @@ fn same_seed_gives_the_same_plan_bit_for_bit() {
     assert_eq!(a.step.samples, b.step.samples);
 }
 
-/// A straight retreat the arm cannot make (4 m) falls back to a shorter one, down to none
+/// A straight retreat the arm cannot make (2 m) falls back to a shorter one, down to none
 /// (the search starts at the foothold), and says which it used; the default one is used
 /// whole where it is free.
 #[test]
@@ -256,14 +256,14 @@ fn a_blocked_retreat_falls_back_to_a_shorter_one() {
         &mut ChaCha8Rng::seed_from_u64(1),
     )
     .unwrap();
-    assert_eq!((p.retreat_m, p.approach_m), (0.16, 0.16));
+    assert_eq!((p.retreat_m, p.approach_m), (0.08, 0.08));
     let opts = PlanOptions {
-        retreat_dz: 4.0,
+        retreat_dz: 2.0,
         ..PlanOptions::default()
     };
     let p = plan_step(&r, &w, req, &opts, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
     for used in [p.retreat_m, p.approach_m] {
-        assert!([2.0, 1.0, 0.5, 0.0].contains(&used), "{used}");
+        assert!([1.0, 0.5, 0.0].contains(&used), "{used}");
     }
     assert_eq!(
         p.retreat_m, 0.0,

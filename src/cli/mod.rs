@@ -151,9 +151,8 @@ pub struct PlannerArgs {
     /// Safety margin added to the sum of radii (metres).
     #[arg(long, default_value_t = 0.005)]
     pub margin: f64,
-    /// Retreat/approach distance along the gripper axis (metres, eq. 5); where it is blocked,
-    /// a half, a quarter, an eighth or none of it is used, with a warning.
-    #[arg(long, default_value_t = trussclimb::plan::RETREAT_DZ)]
+    /// Retreat/approach distance along the gripper axis (metres, eq. 5).
+    #[arg(long, default_value_t = 0.08)]
     pub retreat: f64,
     /// Joint acceleration limit (deg/s²).
     #[arg(long, default_value_t = 120.0)]

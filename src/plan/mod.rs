@@ -15,4 +15,4 @@ pub mod step;
 pub mod timing;
 
 pub use space::SpaceKind;
-pub use step::{PlanError, PlanOptions, RETREAT_DZ, StepPlan, StepRequest, plan_step};
+pub use step::{PlanError, PlanOptions, StepPlan, StepRequest, plan_step};

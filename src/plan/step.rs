@@ -50,7 +50,7 @@ impl Default for PlanOptions {
             rrt: BiRrtConfig::default(),
             motion: MotionConfig::default(),
             margin: DEFAULT_MARGIN,
-            retreat_dz: RETREAT_DZ,
+            retreat_dz: 0.08,
             retreat_dx: 0.0,
             accel_limit: 120f64.to_radians(),
             sample_joint_step: 1f64.to_radians(),
@@ -211,23 +211,13 @@ fn offset_segment(motion: &mut Motion<'_>, at: &State, offset: &Isometry3<f64>) 
 /// length (m).
 type Offset = (State, Vec<[f64; MAX_DOF]>, f64);
 
-/// The default retreat / approach Δz (eq. 5; the paper gives no value). The search starts
-/// farther from the pole and from the members that meet it, where strides are long and
-/// straight connections succeed more often. Measured against 80 mm (callgrind over the
-/// bench's first 10 runs, median instructions per plan): task space 8.9 M → 4.0 M
-/// (paper-5d) and 14.8 M → 4.5 M (paper-6d), joint space 3.4 M → 2.3 M and 3.1 M → 2.7 M;
-/// 120, 140 and 200 mm did less well. Over the 177 generated trusses of a
-/// `GENERATED_TRUSSES=30` sweep × 4 seeds (task) or 2 seeds (joint), as many steps planned
-/// and median state checks per step −2 to −12 % (task) and −40 % (joint).
-pub const RETREAT_DZ: f64 = 0.16;
-
 /// Fractions of the requested retreat/approach tried in turn. Where the full straight offset
 /// is blocked (a folded arm, the workspace's edge, or a pole within Δz of the gripper), a
 /// shorter one still guides the gripper off its pole, and at 0 the Bi-RRT starts at the
 /// foothold itself (no pre-process). Everything after the offset is checked like any
 /// motion, the swing gripper against its own pole included, so a shorter offset is no less
 /// safe; it only gives the search less of a head start (the paper's reason for eq. 5–7).
-const OFFSET_FRACTIONS: [f64; 5] = [1.0, 0.5, 0.25, 0.125, 0.0];
+const OFFSET_FRACTIONS: [f64; 4] = [1.0, 0.5, 0.25, 0.0];
 
 /// The retreat (end 0) and approach (end 1) of every collision-free branch at the two
 /// footholds, each planned when a branch pair first needs it (`None`: not yet planned).
