@@ -234,6 +234,9 @@ pub fn plan<R: Rng>(
     // The straight edge between the roots first: where it is free no tree is grown, and the
     // path is the one the shortcut would have reduced any tree path to. Where it is not, it
     // usually fails at its end or middle check (see `Motion::advance_along_polyline`).
+    // Measured over the bench's first 10 runs (callgrind, instructions per plan): the
+    // medians of task space unchanged, its means 10.1 M → 7.3 M (paper-5d) and 12.9 M →
+    // 10.8 M (paper-6d); joint space medians 3.1 M → 2.3 M and 3.0 M → 2.4 M.
     if let Some(reached) = g.motion.edge_onto(&start, &goal, &mut g.scratch) {
         let mut joint_path = vec![start.q];
         joint_path.extend_from_slice(&g.scratch);

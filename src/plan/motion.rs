@@ -745,9 +745,10 @@ impl<'a> Motion<'a> {
     /// The configuration-dependent motion bounds at walk position `at`, just checked (its
     /// link poses are the checker's), for the rest of its segment. Measured over the bench's
     /// first 10 runs (callgrind, median instructions per plan) against the static rates
-    /// alone: task space −6 % (paper-5d) and −7 % (paper-6d), with about 30 % fewer checks;
-    /// joint space −4 % and −1.5 %. The same bounds at every waypoint cut 35–40 % of the
-    /// checks but cost more than that in forward kinematics.
+    /// alone: task space 9.8 M → 7.8 M (paper-5d) and 16.0 M → 10.4 M (paper-6d), joint
+    /// space 2.4 M → 2.3 M and 2.8 M → 2.4 M. Computing them at every waypoint too (one
+    /// forward kinematics each), or carrying them from A into the next segments (with the
+    /// joints' travel as a first-order term), checked less but cost more than it saved.
     fn measure_near(&mut self, at: (usize, f64)) {
         let q = self.point_on(at);
         let (a, b) = (self.waypoints[at.0], self.waypoints[at.0 + 1]);
