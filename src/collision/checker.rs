@@ -697,6 +697,18 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
+    /// A random configuration within the limits and a straight step from it of up to 0.3 rad
+    /// a joint.
+    fn random_segment(r: &Robot, rng: &mut impl Rng) -> (Vec<f64>, Vec<f64>) {
+        let qa = r
+            .joints
+            .iter()
+            .map(|j| rng.gen_range(j.lower..j.upper))
+            .collect();
+        let dq = (0..r.dof()).map(|_| rng.gen_range(-0.3..0.3)).collect();
+        (qa, dq)
+    }
+
     /// `motion_bounds` bounds the motion: along a straight joint segment from random
     /// configurations (in 100 steps), the path of every capsule segment end and midpoint of
     /// a link up to σ (of a self pair's far link, in the near link's frame) is at most
@@ -729,12 +741,7 @@ mod tests {
                     .collect();
                 let (mut v, mut acc) = (Vec::new(), Vec::new());
                 for _ in 0..100 {
-                    let qa: Vec<f64> = r
-                        .joints
-                        .iter()
-                        .map(|j| rng.gen_range(j.lower..j.upper))
-                        .collect();
-                    let dq: Vec<f64> = (0..dof).map(|_| rng.gen_range(-0.3..0.3)).collect();
+                    let (qa, dq) = random_segment(&r, &mut rng);
                     c.motion_bounds(&r, &qa, &dq, &mut v, &mut acc);
                     let steps = 100;
                     // Every capsule's segment points, in the base frame and each link's.
@@ -821,12 +828,7 @@ mod tests {
                     };
                 let mut worst: f64 = 0.0;
                 for _ in 0..300 {
-                    let qa: Vec<f64> = r
-                        .joints
-                        .iter()
-                        .map(|j| rng.gen_range(j.lower..j.upper))
-                        .collect();
-                    let dq: Vec<f64> = (0..dof).map(|_| rng.gen_range(-0.3..0.3)).collect();
+                    let (qa, dq) = random_segment(&r, &mut rng);
                     // Along the segment in small steps: the bound is on the path, whose
                     // length is at least the end-to-end displacement.
                     let steps = 50;
