@@ -183,6 +183,13 @@ pub struct Checker {
     /// two, nearest the base first (`None` where neither chain contains the other).
     pair_chains: Vec<Option<(usize, Vec<usize>)>>,
     screws: [JointScrew; MAX_DOF],
+    /// `prepare_motion`'s configuration and direction: each joint's share of the velocity
+    /// field, the direction, and the link sphere centres.
+    motion_spin: [Vector3<f64>; MAX_DOF],
+    motion_shift: [Vector3<f64>; MAX_DOF],
+    motion_dq: [f64; MAX_DOF],
+    motion_dof: usize,
+    motion_centres: Vec<Point3<f64>>,
     /// `capsules` in the base frame; a link's are placed only when a bound needs them.
     world_caps: Vec<PlacedCapsule>,
     /// Per link sphere: whether its `world_caps` are placed for the current configuration.
@@ -363,6 +370,11 @@ impl Checker {
             chains,
             segment_radii,
             screws: [JointScrew::default(); MAX_DOF],
+            motion_spin: [Vector3::zeros(); MAX_DOF],
+            motion_shift: [Vector3::zeros(); MAX_DOF],
+            motion_dq: [0.0; MAX_DOF],
+            motion_dof: 0,
+            motion_centres: Vec::new(),
             base,
             margin,
             base_frame,
@@ -458,10 +470,11 @@ impl Checker {
         &self.rates
     }
 
-    /// How far each of `clearances`' entries can move along the straight joint segment
-    /// `q + σ·dq`, σ ∈ [0, s]: a path length of at most `s·v[k] + s²·w[k]/2` (and at most
-    /// `s·rates()[k]·|dq|`, which this does not repeat). For a link (vs the poles), at `q`
-    /// its rigid velocity field is `v(p) = v_c + ω × (p − c)` (c its sphere's centre), so its
+    /// Prepares [`Self::motion_bound`]: how far each of `clearances`' entries can move along
+    /// the straight joint segment `q + σ·dq`, σ ∈ [0, s]: a path length of at most
+    /// `s·v + s²·w/2` (and at most `s·rates()[k]·|dq|`, which this does not repeat).
+    ///
+    /// For a link (vs the poles), at `q` its rigid velocity field is `v(p) = v_c + ω × (p − c)` (c its sphere's centre), so its
     /// segments move at most `v = |v_c| + |ω|·ρ` (ρ their reach from c) at first. With the
     /// joint rates constant, a point's acceleration is `Σ_ij dq_i dq_j ∂²p/∂q_i∂q_j`, whose
     /// (i, j) term is bounded by the distance from the axis of whichever of i, j is farther
@@ -470,59 +483,52 @@ impl Checker {
     /// cancel where joints turn against each other (a straight task-space line), which the
     /// static rate `Σ |dq_j| R_j` cannot see. A self pair: the same for its far link relative
     /// to the near one, through the joints between them.
-    pub fn motion_bounds(
-        &mut self,
-        robot: &Robot,
-        q: &[f64],
-        dq: &[f64],
-        v: &mut Vec<f64>,
-        w: &mut Vec<f64>,
-    ) {
+    pub fn prepare_motion(&mut self, robot: &Robot, q: &[f64], dq: &[f64]) {
         if self.posed.is_none_or(|p| p[..q.len()] != *q) {
             self.place(robot, q);
         }
         robot.joint_screws_into(self.base, &self.poses, &mut self.screws);
         // Joint j's share of a rigid velocity field: ω_j = dq_j·axis_j, and v_j(p) = ω_j × p +
         // pivot_j × ω_j, so a set of joints moves p at (Σ ω_j) × p + Σ pivot_j × ω_j.
-        let mut spin = [Vector3::zeros(); MAX_DOF];
-        let mut shift = [Vector3::zeros(); MAX_DOF];
-        for j in 0..q.len() {
-            spin[j] = self.screws[j].axis * dq[j];
-            shift[j] = self.screws[j].pivot.cross(&spin[j]);
+        for (j, &d) in dq.iter().enumerate() {
+            self.motion_spin[j] = self.screws[j].axis * d;
+            self.motion_shift[j] = self.screws[j].pivot.cross(&self.motion_spin[j]);
+            self.motion_dq[j] = d;
         }
-        v.clear();
-        w.clear();
+        self.motion_dof = q.len();
+        self.motion_centres.clone_from(&self.centres);
+    }
+
+    /// Entry `k`'s `(v, w)` (see [`Self::prepare_motion`]) for the configuration and
+    /// direction prepared last; checks since then do not disturb it.
+    pub fn motion_bound(&self, k: usize) -> (f64, f64) {
+        let dq = &self.motion_dq[..self.motion_dof];
         let n = self.link_spheres.len();
-        for k in 0..n + self.pair_chains.len() {
-            // A link moves through its chain; a pair's far link relative to the near one
-            // through the joints between them (its velocity less the near link's rigid
-            // velocity field at the same point).
-            let (far, joints) = if k < n {
-                (k, &self.chains[k][..])
-            } else {
-                match &self.pair_chains[k - n] {
-                    Some((far, joints)) => (*far, &joints[..]),
-                    None => {
-                        let row = &self.rates[k];
-                        v.push((0..q.len()).map(|j| dq[j].abs() * row[j]).sum());
-                        w.push(0.0);
-                        continue;
-                    }
+        // A link moves through its chain; a pair's far link relative to the near one through
+        // the joints between them (its velocity less the near link's rigid velocity field at
+        // the same point).
+        let (far, joints) = if k < n {
+            (k, &self.chains[k][..])
+        } else {
+            match &self.pair_chains[k - n] {
+                Some((far, joints)) => (*far, &joints[..]),
+                None => {
+                    let row = &self.rates[k];
+                    return ((0..dq.len()).map(|j| dq[j].abs() * row[j]).sum(), 0.0);
                 }
-            };
-            let (mut omega, mut offset) = (Vector3::zeros(), Vector3::zeros());
-            let (mut before, mut accel) = (0.0, 0.0);
-            for &j in joints {
-                omega += spin[j];
-                offset += shift[j];
-                let a = dq[j].abs();
-                accel += a * self.rates[far][j] * (a + 2.0 * before);
-                before += a;
             }
-            let vc = omega.cross(&self.centres[far].coords) + offset;
-            v.push(vc.norm() + omega.norm() * self.segment_radii[far]);
-            w.push(accel);
+        };
+        let (mut omega, mut offset) = (Vector3::zeros(), Vector3::zeros());
+        let (mut before, mut accel) = (0.0, 0.0);
+        for &j in joints {
+            omega += self.motion_spin[j];
+            offset += self.motion_shift[j];
+            let a = dq[j].abs();
+            accel += a * self.rates[far][j] * (a + 2.0 * before);
+            before += a;
         }
+        let vc = omega.cross(&self.motion_centres[far].coords) + offset;
+        (vc.norm() + omega.norm() * self.segment_radii[far], accel)
     }
 
     /// Lower bounds of the clearance of every link against the poles and of every self link
@@ -709,7 +715,7 @@ mod tests {
         (qa, dq)
     }
 
-    /// `motion_bounds` bounds the motion: along a straight joint segment from random
+    /// `motion_bound` bounds the motion: along a straight joint segment from random
     /// configurations (in 100 steps), the path of every capsule segment end and midpoint of
     /// a link up to σ (of a self pair's far link, in the near link's frame) is at most
     /// `σ·v + σ²·w/2`, for every σ. On those segments the bound at σ = 1/4 is also well below
@@ -739,10 +745,11 @@ mod tests {
                             }),
                     )
                     .collect();
-                let (mut v, mut acc) = (Vec::new(), Vec::new());
                 for _ in 0..100 {
                     let (qa, dq) = random_segment(&r, &mut rng);
-                    c.motion_bounds(&r, &qa, &dq, &mut v, &mut acc);
+                    c.prepare_motion(&r, &qa, &dq);
+                    let (v, acc): (Vec<f64>, Vec<f64>) =
+                        (0..entries.len()).map(|k| c.motion_bound(k)).unzip();
                     let steps = 100;
                     // Every capsule's segment points, in the base frame and each link's.
                     let points = |c: &mut Checker, i: usize| -> Vec<Vec<Point3<f64>>> {

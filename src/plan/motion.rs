@@ -94,9 +94,9 @@ pub struct Motion<'a> {
     left: Vec<f64>,
     seg_motion: Vec<f64>,
     /// `Checker::motion_bounds` at the walk's last checked position for the rest of its
-    /// segment: over a fraction Δ of it, entry k moves at most `Δ·near_v[k] + Δ²·near_w[k]/2`.
-    near_v: Vec<f64>,
-    near_w: Vec<f64>,
+    /// segment: over a fraction Δ of it, entry k moves at most `Δ·v + Δ²·w/2` with
+    /// `(v, w) = near[k]`, computed only where the static bound does not suffice (NaN until).
+    near: Vec<(f64, f64)>,
     /// Every joint segment a polyline check has proven free (exact endpoints, either order).
     proven: HashSet<SegmentKey, FixedState>,
     /// The last free edge ends' clearances (see `refill_end_clearances`).
@@ -211,8 +211,7 @@ impl<'a> Motion<'a> {
             allow: Vec::new(),
             left: Vec::new(),
             seg_motion: Vec::new(),
-            near_v: Vec::new(),
-            near_w: Vec::new(),
+            near: Vec::new(),
             proven: HashSet::default(),
             clearance_cache: ClearanceCache::default(),
             failed_segment: 0,
@@ -745,8 +744,9 @@ impl<'a> Motion<'a> {
     /// The configuration-dependent motion bounds at walk position `at`, just checked (its
     /// link poses are the checker's), for the rest of its segment. Measured over the bench's
     /// first 10 runs (callgrind, median instructions per plan) against the static rates
-    /// alone: task space 9.8 M → 7.8 M (paper-5d) and 16.0 M → 10.4 M (paper-6d), joint
-    /// space 2.4 M → 2.3 M and 2.8 M → 2.4 M. Computing them at every waypoint too (one
+    /// alone: task space 9.8 M → 7.7 M (paper-5d) and 16.0 M → 10.2 M (paper-6d), joint
+    /// space 2.4 M → 2.2 M and 2.8 M → 2.3 M; each entry's bound is computed only where its
+    /// static one would end a stride or fail a proof (2–5 % of that). Computing them at every waypoint too (one
     /// forward kinematics each), or carrying them from A into the next segments (with the
     /// joints' travel as a first-order term), checked less but cost more than it saved.
     fn measure_near(&mut self, at: (usize, f64)) {
@@ -757,33 +757,49 @@ impl<'a> Motion<'a> {
         for j in 0..dof {
             dq[j] = b[j] - a[j];
         }
-        self.checker.motion_bounds(
-            self.robot,
-            &q[..dof],
-            &dq[..dof],
-            &mut self.near_v,
-            &mut self.near_w,
-        );
+        self.checker
+            .prepare_motion(self.robot, &q[..dof], &dq[..dof]);
+        self.near.clear();
+        self.near
+            .resize(self.checker.rates().len(), (f64::NAN, f64::NAN));
+    }
+
+    /// Entry `k`'s configuration-dependent bound at the walk's last checked position.
+    fn near_bound(&mut self, k: usize) -> (f64, f64) {
+        if self.near[k].0.is_nan() {
+            self.near[k] = self.checker.motion_bound(k);
+        }
+        self.near[k]
     }
 
     /// Entry `k`'s motion over a fraction `span` of segment `seg` from the walk's last
-    /// checked position in it: the smaller of the configuration-dependent and the static
-    /// bound.
-    fn near_motion(&self, seg: usize, k: usize, span: f64) -> f64 {
-        let near = span * self.near_v[k] + 0.5 * span * span * self.near_w[k];
-        near.min(span * self.segment_motion(seg, k))
+    /// checked position in it: the static bound, or where it exceeds `enough` the smaller of
+    /// it and the configuration-dependent one (computed then). `enough` = ∞: the smaller of
+    /// the two where the latter is already computed, else the static one.
+    fn near_motion(&mut self, seg: usize, k: usize, span: f64, enough: f64) -> f64 {
+        let fixed = span * self.segment_motion(seg, k);
+        if fixed <= enough && (enough.is_finite() || self.near[k].0.is_nan()) {
+            return fixed;
+        }
+        let (v, w) = self.near_bound(k);
+        (span * v + 0.5 * span * span * w).min(fixed)
     }
 
     /// The largest fraction of segment `seg` from the walk's last checked position over
-    /// which entry `k` moves at most `allow` by [`Self::near_motion`] (the larger of the two
-    /// bounds' spans, since it is the smaller of two increasing bounds).
-    fn near_span(&self, seg: usize, k: usize, allow: f64) -> f64 {
-        let (v, w, fixed) = (self.near_v[k], self.near_w[k], self.segment_motion(seg, k));
+    /// which entry `k` moves at most `allow` (the larger of the two bounds' spans, since the
+    /// motion is the smaller of two increasing bounds); the static span alone where it is
+    /// already `enough` (the configuration-dependent one can only be longer).
+    fn near_span(&mut self, seg: usize, k: usize, allow: f64, enough: f64) -> f64 {
+        let fixed = self.segment_motion(seg, k);
         let by_fixed = if fixed > 0.0 {
             allow / fixed
         } else {
             f64::INFINITY
         };
+        if by_fixed >= enough {
+            return by_fixed;
+        }
+        let (v, w) = self.near_bound(k);
         // The root of w·Δ²/2 + v·Δ = allow, in the form without cancellation.
         let by_near = if v > 0.0 || w > 0.0 {
             2.0 * allow / (v + (v * v + 2.0 * w * allow).sqrt())
@@ -803,9 +819,11 @@ impl<'a> Motion<'a> {
         let first = seg;
         let found = loop {
             let mut df = f64::INFINITY;
-            for (k, l) in left.iter().enumerate() {
+            for (k, &l) in left.iter().enumerate() {
                 if seg == first {
-                    df = df.min(self.near_span(seg, k, *l));
+                    // An entry whose static span is already longer than the shortest so
+                    // far cannot end the stride: its bound is not needed.
+                    df = df.min(self.near_span(seg, k, l, df));
                 } else {
                     let m = self.segment_motion(seg, k);
                     if m > 0.0 {
@@ -818,7 +836,8 @@ impl<'a> Motion<'a> {
             }
             for (k, l) in left.iter_mut().enumerate() {
                 *l -= if seg == first {
-                    self.near_motion(seg, k, 1.0 - f)
+                    // The bound where it was computed (the entries that could end the stride).
+                    self.near_motion(seg, k, 1.0 - f, f64::INFINITY)
                 } else {
                     (1.0 - f) * self.segment_motion(seg, k)
                 };
@@ -834,17 +853,20 @@ impl<'a> Motion<'a> {
     }
 
     /// Whether every entry moves at most `clear_a + clear_b` between walk positions `a` ≤ `b`.
-    fn proves(&self, (sa, fa): (usize, f64), (sb, fb): (usize, f64)) -> bool {
-        (0..self.clear_a.len()).all(|k| {
-            let moved: f64 = if sa == sb {
-                self.near_motion(sa, k, fb - fa)
+    fn proves(&mut self, (sa, fa): (usize, f64), (sb, fb): (usize, f64)) -> bool {
+        for k in 0..self.clear_a.len() {
+            let budget = self.clear_a[k] + self.clear_b[k];
+            let (span, rest) = if sa == sb {
+                (fb - fa, 0.0)
             } else {
-                self.near_motion(sa, k, 1.0 - fa)
-                    + (sa + 1..sb).map(|s| self.segment_motion(s, k)).sum::<f64>()
-                    + fb * self.segment_motion(sb, k)
+                let whole: f64 = (sa + 1..sb).map(|s| self.segment_motion(s, k)).sum();
+                (1.0 - fa, whole + fb * self.segment_motion(sb, k))
             };
-            moved <= self.clear_a[k] + self.clear_b[k]
-        })
+            if self.near_motion(sa, k, span, budget - rest) + rest > budget {
+                return false;
+            }
+        }
+        true
     }
 
     /// [`Self::refill_clearances`] for an edge's ends. An edge starts where an earlier one
