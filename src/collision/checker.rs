@@ -176,7 +176,7 @@ pub struct Checker {
     /// The configuration `poses` are at (its first `n_joints` values), if any.
     posed: Option<[f64; MAX_DOF]>,
     /// Per link sphere: the moving joints between the base and its link, nearest the base
-    /// first, and how far its capsules' segments reach from its centre (`motion_bounds`).
+    /// first, and how far its capsules' segments reach from its centre (`motion_bound`).
     chains: Vec<Vec<usize>>,
     segment_radii: Vec<f64>,
     /// Per self link pair: its link sphere farther from the base and the joints between the

@@ -93,7 +93,7 @@ pub struct Motion<'a> {
     /// Scratch of `reach`, and each entry's motion along each polyline segment.
     left: Vec<f64>,
     seg_motion: Vec<f64>,
-    /// `Checker::motion_bounds` at the walk's last checked position for the rest of its
+    /// `Checker::motion_bound` at the walk's last checked position for the rest of its
     /// segment: over a fraction Δ of it, entry k moves at most `Δ·v + Δ²·w/2` with
     /// `(v, w) = near[k]`, computed only where the static bound does not suffice (NaN until).
     near: Vec<(f64, f64)>,
