@@ -110,6 +110,8 @@ struct PlacedCapsule {
 struct LinkSphere {
     centre: Point3<f64>,
     radius: f64,
+    /// How far its capsules' segments (without their radii) reach from `centre`.
+    segment_radius: f64,
     start: usize,
     end: usize,
     link: usize,
@@ -176,13 +178,11 @@ pub struct Checker {
     /// The configuration `poses` are at (its first `n_joints` values), if any.
     posed: Option<[f64; MAX_DOF]>,
     /// Per link sphere: the moving joints between the base and its link, nearest the base
-    /// first, and how far its capsules' segments reach from its centre (`motion_bound`).
+    /// first (`motion_bound`).
     chains: Vec<Vec<usize>>,
-    segment_radii: Vec<f64>,
     /// Per self link pair: its link sphere farther from the base and the joints between the
     /// two, nearest the base first (`None` where neither chain contains the other).
     pair_chains: Vec<Option<(usize, Vec<usize>)>>,
-    screws: [JointScrew; MAX_DOF],
     /// `prepare_motion`'s configuration and direction: each joint's share of the velocity
     /// field, the direction, and the link sphere centres.
     motion_spin: [Vector3<f64>; MAX_DOF],
@@ -234,15 +234,17 @@ impl Checker {
                 }
             }
             let centre = Point3::from((lo + hi) / 2.0);
+            let reach =
+                |c: &LinkCapsule| (c.local.a - centre).norm().max((c.local.b - centre).norm());
             let radius = capsules[k..end]
                 .iter()
-                .map(|c| {
-                    (c.local.a - centre).norm().max((c.local.b - centre).norm()) + c.local.radius
-                })
+                .map(|c| reach(c) + c.local.radius)
                 .fold(0.0, f64::max);
+            let segment_radius = capsules[k..end].iter().map(reach).fold(0.0, f64::max);
             link_spheres.push(LinkSphere {
                 centre,
                 radius,
+                segment_radius,
                 start: k,
                 end,
                 link,
@@ -351,25 +353,10 @@ impl Checker {
                 }
             })
             .collect();
-        let segment_radii = link_spheres
-            .iter()
-            .map(|s| {
-                capsules[s.start..s.end]
-                    .iter()
-                    .map(|c| {
-                        (c.local.a - s.centre)
-                            .norm()
-                            .max((c.local.b - s.centre).norm())
-                    })
-                    .fold(0.0, f64::max)
-            })
-            .collect();
         Checker {
             posed: None,
             pair_chains,
             chains,
-            segment_radii,
-            screws: [JointScrew::default(); MAX_DOF],
             motion_spin: [Vector3::zeros(); MAX_DOF],
             motion_shift: [Vector3::zeros(); MAX_DOF],
             motion_dq: [0.0; MAX_DOF],
@@ -474,25 +461,27 @@ impl Checker {
     /// the straight joint segment `q + σ·dq`, σ ∈ [0, s]: a path length of at most
     /// `s·v + s²·w/2` (and at most `s·rates()[k]·|dq|`, which this does not repeat).
     ///
-    /// For a link (vs the poles), at `q` its rigid velocity field is `v(p) = v_c + ω × (p − c)` (c its sphere's centre), so its
-    /// segments move at most `v = |v_c| + |ω|·ρ` (ρ their reach from c) at first. With the
-    /// joint rates constant, a point's acceleration is `Σ_ij dq_i dq_j ∂²p/∂q_i∂q_j`, whose
-    /// (i, j) term is bounded by the distance from the axis of whichever of i, j is farther
-    /// from the base (an axis beyond joint i turns rigidly with it; `rates()` bounds those
-    /// distances): `w = Σ_j |dq_j| R_j (|dq_j| + 2 Σ_{i before j} |dq_i|)`. The velocities
-    /// cancel where joints turn against each other (a straight task-space line), which the
-    /// static rate `Σ |dq_j| R_j` cannot see. A self pair: the same for its far link relative
-    /// to the near one, through the joints between them.
+    /// For a link (vs the poles), at `q` its rigid velocity field is `v(p) = v_c + ω × (p − c)`
+    /// (c its sphere's centre), so its segments move at most `v = |v_c| + |ω|·ρ` (ρ their
+    /// reach from c) at first. With the joint rates constant, a point's acceleration is
+    /// `Σ_ij dq_i dq_j ∂²p/∂q_i∂q_j`, whose (i, j) term is bounded by the distance from the
+    /// axis of whichever of i, j is farther from the base (an axis beyond joint i turns
+    /// rigidly with it; `rates()` bounds those distances):
+    /// `w = Σ_j |dq_j| R_j (|dq_j| + 2 Σ_{i before j} |dq_i|)`. The velocities cancel where
+    /// joints turn against each other (a straight task-space line), which the static rate
+    /// `Σ |dq_j| R_j` cannot see. A self pair: the same for its far link relative to the
+    /// near one, through the joints between them.
     pub fn prepare_motion(&mut self, robot: &Robot, q: &[f64], dq: &[f64]) {
         if self.posed.is_none_or(|p| p[..q.len()] != *q) {
             self.place(robot, q);
         }
-        robot.joint_screws_into(self.base, &self.poses, &mut self.screws);
+        let mut screws = [JointScrew::default(); MAX_DOF];
+        robot.joint_screws_into(self.base, &self.poses, &mut screws);
         // Joint j's share of a rigid velocity field: ω_j = dq_j·axis_j, and v_j(p) = ω_j × p +
         // pivot_j × ω_j, so a set of joints moves p at (Σ ω_j) × p + Σ pivot_j × ω_j.
         for (j, &d) in dq.iter().enumerate() {
-            self.motion_spin[j] = self.screws[j].axis * d;
-            self.motion_shift[j] = self.screws[j].pivot.cross(&self.motion_spin[j]);
+            self.motion_spin[j] = screws[j].axis * d;
+            self.motion_shift[j] = screws[j].pivot.cross(&self.motion_spin[j]);
             self.motion_dq[j] = d;
         }
         self.motion_dof = q.len();
@@ -528,7 +517,10 @@ impl Checker {
             before += a;
         }
         let vc = omega.cross(&self.motion_centres[far].coords) + offset;
-        (vc.norm() + omega.norm() * self.segment_radii[far], accel)
+        (
+            vc.norm() + omega.norm() * self.link_spheres[far].segment_radius,
+            accel,
+        )
     }
 
     /// Lower bounds of the clearance of every link against the poles and of every self link

@@ -746,9 +746,10 @@ impl<'a> Motion<'a> {
     /// first 10 runs (callgrind, median instructions per plan) against the static rates
     /// alone: task space 9.8 M → 7.7 M (paper-5d) and 16.0 M → 10.2 M (paper-6d), joint
     /// space 2.4 M → 2.2 M and 2.8 M → 2.3 M; each entry's bound is computed only where its
-    /// static one would end a stride or fail a proof (2–5 % of that). Computing them at every waypoint too (one
-    /// forward kinematics each), or carrying them from A into the next segments (with the
-    /// joints' travel as a first-order term), checked less but cost more than it saved.
+    /// static one would end a stride or fail a proof (2–5 % of that). Computing them at
+    /// every waypoint too (one forward kinematics each), or carrying them from A into the
+    /// next segments (with the joints' travel as a first-order term), checked less but cost
+    /// more than it saved.
     fn measure_near(&mut self, at: (usize, f64)) {
         let q = self.point_on(at);
         let (a, b) = (self.waypoints[at.0], self.waypoints[at.0 + 1]);

@@ -424,15 +424,17 @@ impl Robot {
         let tree = &self.trees[gi(base)];
         let zero = vec![0.0; self.dof()];
         let poses = self.link_poses(base, &zero);
+        let mut screws = [JointScrew::default(); MAX_DOF];
+        self.joint_screws_into(base, &poses, &mut screws);
         let mut radii = vec![[0.0; MAX_DOF]; self.links.len()];
-        for (link, parent, edge, _) in &tree.order {
-            let (joint, frame, axis) = match edge {
-                tree::Edge::Forward { joint, axis, .. } => (*joint, &poses[*link], axis),
-                tree::Edge::Reversed { joint, axis, .. } => (*joint, &poses[*parent], axis),
-                _ => continue,
+        for (link, _, edge, _) in &tree.order {
+            let (tree::Edge::Forward { joint, .. } | tree::Edge::Reversed { joint, .. }) = edge
+            else {
+                continue;
             };
-            let pivot = frame.translation.vector;
-            let dir = frame.rotation * axis.into_inner();
+            let joint = *joint;
+            // A distance from the axis, whatever its sign.
+            let JointScrew { pivot, axis: dir } = screws[joint];
             // Every link in the subtree below `link`.
             let mut beyond = vec![false; self.links.len()];
             beyond[*link] = true;
