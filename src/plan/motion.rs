@@ -30,7 +30,14 @@ pub struct MotionConfig {
     pub task_step: f64,
     /// Max orientation change between interpolated task states (rad).
     pub angle_step: f64,
-    /// Max joint motion between consecutive IK solutions along an edge (rad).
+    /// Max joint motion between consecutive IK solutions along an edge (rad); more is
+    /// bisected (4 levels) to tell fast continuous motion from a jump to another IK branch.
+    /// The branches differ by far more (the shoulder and the 6D wrist by π), and the
+    /// executed joint polyline is checked as it is, so this bounds only how closely it
+    /// follows the task-space line (a 10° chord bows about 2 mm at 0.5 m). 10° against the
+    /// 5° it was: over 10 plans per paper world, IK calls −46 % (most were bisections);
+    /// on the 177 generated trusses × 2 seeds, the same 0 failures and path medians,
+    /// 6 % fewer checks and 27 % less planning time.
     pub max_joint_jump: f64,
     /// Max motion of any robot point between two collision checks (m).
     pub sweep: f64,
@@ -43,7 +50,7 @@ impl Default for MotionConfig {
         MotionConfig {
             task_step: 0.04,
             angle_step: 4f64.to_radians(),
-            max_joint_jump: 5f64.to_radians(),
+            max_joint_jump: 10f64.to_radians(),
             sweep: 0.01,
             joint_fallback: true,
         }
