@@ -159,28 +159,22 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
             }
         };
         // Every piece's IK waypoints first, then one conservative advancement along all of
-        // them: a round whose IK fails (most failing rounds on the paper worlds) costs no
-        // check, and the checks are spaced by clearance along the whole curve instead of at
-        // least one per piece.
-        let mut failed = None;
-        for (k, t) in targets.iter().enumerate().skip(validated.len()) {
-            match motion.edge_waypoints(&prev, t, &mut buf) {
-                Some(st) => {
-                    prev = st;
-                    validated.push((buf.len(), st));
-                }
-                None => {
-                    failed = Some(k);
-                    break;
-                }
-            }
+        // them, the checks spaced by clearance along the whole curve instead of at least one
+        // per piece. A pose on the curve that IK cannot reach at all (a piece that cannot
+        // even fall back to a joint segment) ends the smoothing without a check: raised
+        // weights pull the curve toward the polyline, whose edge there is then usually a
+        // joint-space fallback, unreachable along the line too. Over 10 seeds of every
+        // paper step, 23 of 80 splines met such a pose in their first round; 1 of them
+        // was then made valid, in its third round.
+        for t in targets.iter().skip(validated.len()) {
+            prev = motion.edge_waypoints(&prev, t, &mut buf)?;
+            validated.push((buf.len(), prev));
         }
-        if failed.is_none()
-            && let Err(segment) = motion.chain_free(&buf)
-        {
-            // Piece k holds the segments from its first waypoint's predecessor on.
-            failed = Some(validated.partition_point(|(len, _)| len - 1 <= segment));
-        }
+        // Piece k holds the segments from its first waypoint's predecessor on.
+        let failed = motion
+            .chain_free(&buf)
+            .err()
+            .map(|segment| validated.partition_point(|(len, _)| len - 1 <= segment));
         match failed {
             None if same_q(&prev.q, &goal.q, motion.space.dof) => {
                 if let Some(l) = buf.last_mut() {
@@ -192,7 +186,8 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
             // The raised weights did not move the failure: it is not the curve's distance
             // from the polyline (typically the IK branch, where the polyline's edge was a
             // joint-space fallback). Over 20 seeds of every paper step, 2 of 160 splines
-            // succeeded after such a round and 72 failed all rounds.
+            // succeeded after such a round and 72 failed all rounds (measured while an
+            // unreachable pose was such a failure too).
             Some(k) if last_failure == Some(k) => return None,
             Some(k) => {
                 last_failure = Some(k);
