@@ -168,6 +168,10 @@ impl ClearanceCache {
     }
 }
 
+/// Clearances are computed up to this (m): beyond 5 cm the sphere bounds suffice (measured:
+/// fewer instructions than 0.1 or 0.25).
+const CLEARANCE_CAP: f64 = 0.05;
+
 /// Largest joint step (rad) between the FK points of `Motion::tip_arc_cumulative`: the
 /// chord of a 0.1 rad circular arc is within 0.05 % of the arc.
 const ARC_JOINT_STEP: f64 = 0.1;
@@ -380,7 +384,28 @@ impl<'a> Motion<'a> {
             out.extend_from_slice(&self.waypoints[1..]);
             return Some(self.state_from_q(&q[..dof]));
         }
-        let st = self.task_waypoints(from, to)?;
+        // The end first: its IK solution nearest the start, and its check. Most failing
+        // extensions end in collision (over 20 paper-6d plans, 303 of 530 tree edges
+        // failed, after 6.3 IK solutions and 1.1 checks on average), so the IK chain along
+        // the line is solved only to a free end. It ends on that same solution in all but 1
+        // of 927 edges measured; where it does not, the edge is the straight joint segment
+        // to it, as where the chain breaks.
+        let end = self.task_end(to, from)?;
+        if !self.refill_end_clearances(&end.q, CLEARANCE_CAP) {
+            self.stats.edges_colliding += 1;
+            return None;
+        }
+        let mut st = self.task_waypoints(from, to)?;
+        if jump(&st.q, &end.q, dof) > 0.0 {
+            if !self.cfg.joint_fallback {
+                self.stats.edges_branch_jump += 1;
+                return None;
+            }
+            self.waypoints.truncate(1);
+            self.waypoints.push(end.q);
+            self.stats.joint_fallbacks += 1;
+            st = end;
+        }
         if !self.polyline_free() {
             self.stats.edges_colliding += 1;
             return None;
@@ -521,13 +546,7 @@ impl<'a> Motion<'a> {
             if !self.cfg.joint_fallback {
                 return None;
             }
-            let st = self.realize(to, from)?;
-            if let (Target::Pose { rot: Some(r), .. }, RobotKind::Climbot5D) =
-                (to, self.space.robot_kind)
-                && st.rot.angle_to(r) > 1e-6
-            {
-                return None;
-            }
+            let st = self.task_end(to, from)?;
             self.waypoints.clear();
             self.waypoints.push(from.q);
             self.waypoints.push(st.q);
@@ -535,6 +554,20 @@ impl<'a> Motion<'a> {
             prev = st;
         }
         Some(prev)
+    }
+
+    /// The state for the task target `to` on the IK branch nearest `from`: where a task
+    /// edge ends when its IK chain breaks. A 5D target with a full frame must be reached
+    /// with that frame.
+    fn task_end(&mut self, to: &Target, from: &State) -> Option<State> {
+        let st = self.realize(to, from)?;
+        if let (Target::Pose { rot: Some(r), .. }, RobotKind::Climbot5D) =
+            (to, self.space.robot_kind)
+            && st.rot.angle_to(r) > 1e-6
+        {
+            return None;
+        }
+        Some(st)
     }
 
     /// How many pieces of at most `max_joint_jump` the joint segment `a → b` is cut into.
@@ -617,7 +650,7 @@ impl<'a> Motion<'a> {
             .collect();
         let total: f64 = seg_sweep.iter().sum();
         // The end first, with its clearances kept for the last stride.
-        let cap = 0.05; // beyond 5 cm the sphere bounds suffice (measured: fewer instructions than 0.1 or 0.25)
+        let cap = CLEARANCE_CAP;
         let last = self.waypoints[n - 1];
         self.failed_segment = n - 2;
         if !self.refill_end_clearances(&last, cap) {
