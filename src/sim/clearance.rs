@@ -444,6 +444,7 @@ impl ClearanceModel {
                                     &*self.robot[a].1,
                                     &pose_b,
                                     &**shape_b,
+                                    self.margin,
                                 );
                                 *cached = Some(Exact {
                                     distance: d as f32,
@@ -513,13 +514,19 @@ fn aabb_gap(a: &Aabb, b: &Aabb) -> f32 {
 }
 
 /// parry's exact distance, made signed: when the shapes touch or overlap, minus the
-/// penetration depth from the contact query.
-fn signed_distance(p1: &Pose, s1: &dyn Shape, p2: &Pose, s2: &dyn Shape) -> f64 {
+/// penetration depth from the contact query. A zero distance is confirmed by the contact
+/// query with `prediction`, whose distance (negative: the penetration depth) is taken; at
+/// none the shapes are `prediction` apart at least. parry's f32 distance between a
+/// cylinder and a cuboid 8.7 mm apart came out 0 (test
+/// `a_zero_distance_of_separated_shapes_is_corrected_by_the_contact_query`), and the
+/// judge failed a plan on it.
+fn signed_distance(p1: &Pose, s1: &dyn Shape, p2: &Pose, s2: &dyn Shape, prediction: f32) -> f64 {
     match query::distance(p1, s1, p2, s2) {
         Ok(d) if d.distance > 0.0 => d.distance as f64,
-        Ok(_) => match query::contact(p1, s1, p2, s2, 0.0) {
-            Ok(Some(c)) => (c.dist as f64).min(0.0),
-            _ => 0.0,
+        Ok(_) => match query::contact(p1, s1, p2, s2, prediction) {
+            Ok(Some(c)) => c.dist as f64,
+            Ok(None) => prediction as f64,
+            Err(_) => 0.0,
         },
         // Unsupported shape pair: no exact answer, fall back to "touching".
         Err(_) => 0.0,
@@ -531,10 +538,38 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_zero_distance_of_separated_shapes_is_corrected_by_the_contact_query() {
+        // Link m5 of Climbot-6D and a square pole of a generated truss, as simulated: parry's
+        // f64 distance between them is 8.67 mm, its f32 distance 0.
+        let cylinder = Cylinder::new(0.05, 0.045);
+        let cuboid = Cuboid::new(Vector::new(1.1537585, 0.01875, 0.01875));
+        let p1 = Pose::from_parts(
+            Vector::new(-1.8962808, 1.7161281, 1.3408206),
+            Rotation::from_xyzw(-0.17076674, -0.23638296, 0.93978894, 0.17820874),
+        );
+        let p2 = Pose::from_parts(
+            Vector::new(-1.6108148, 1.9234062, 1.3242092),
+            Rotation::from_xyzw(-0.05575087, 0.4269973, 0.8167132, -0.38411537),
+        );
+        let d = signed_distance(&p1, &cylinder, &p2, &cuboid, 0.05);
+        assert!((d - 0.00867).abs() < 2e-4, "{d}");
+        // Apart beyond the prediction: the prediction, a lower bound.
+        let far = Pose::from_parts(p2.translation + Vector::new(0.0, 0.0, 1.0), p2.rotation);
+        let d = signed_distance(&p1, &cylinder, &far, &cuboid, 0.05);
+        assert!(d >= 0.05, "{d}");
+    }
+
+    #[test]
     fn signed_distance_of_balls_matches_centre_distance_minus_radii() {
         let (a, b) = (Ball::new(0.5), Ball::new(0.25));
         for &x in &[2.0f32, 1.0, 0.75, 0.5, 0.1] {
-            let d = signed_distance(&Pose::IDENTITY, &a, &Pose::translation(x, 0.0, 0.0), &b);
+            let d = signed_distance(
+                &Pose::IDENTITY,
+                &a,
+                &Pose::translation(x, 0.0, 0.0),
+                &b,
+                0.05,
+            );
             assert!((d - (x as f64 - 0.75)).abs() < 1e-5, "x = {x}: {d}");
         }
     }
@@ -569,7 +604,7 @@ mod tests {
                 Vector::new(0.1, f, 0.7),
             );
             let gap = aabb_gap(&c.compute_aabb(&p1), &y.compute_aabb(&p2)) as f64;
-            let d = signed_distance(&p1, &c, &p2, &y);
+            let d = signed_distance(&p1, &c, &p2, &y, 1.0);
             assert!(gap <= d.max(0.0) + 1e-5, "{gap} > {d}");
         }
     }
@@ -672,13 +707,13 @@ mod tests {
             let mut per_pole = [f64::INFINITY; 2];
             for (p, (_, s, pp)) in poles.iter().enumerate() {
                 for (k, (body, sk, _)) in robot.iter().enumerate() {
-                    let d = signed_distance(&pose(k), &**sk, pp, &**s);
+                    let d = signed_distance(&pose(k), &**sk, pp, &**s, 1.0);
                     per_body[*body] = per_body[*body].min(d);
                     per_pole[p] = per_pole[p].min(d);
                 }
             }
             for k in 1..robot.len() {
-                let d = signed_distance(&pose(0), &*robot[0].1, &pose(k), &*robot[k].1);
+                let d = signed_distance(&pose(0), &*robot[0].1, &pose(k), &*robot[k].1, 1.0);
                 per_body = [per_body[0].min(d), per_body[1].min(d)];
             }
             let brute_min = per_body[0].min(per_body[1]);
