@@ -101,11 +101,14 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
         .windows(2)
         .map(|w| w[0].rot.angle_to(&w[1].rot))
         .sum();
-    let n = ((length / motion.cfg.task_step)
+    // Sampled at the planning resolution, like every edge. Against twice as fine, over the
+    // bench's first 10 runs per paper world (callgrind, median instructions per plan):
+    // 5.12 M → 5.09 M (5D), 7.87 M → 7.47 M (6D); path medians of 30 bench runs 0.862 m
+    // both (5D), 0.903 m → 0.879 m (6D).
+    let n = (length / motion.cfg.task_step)
         .max(angle / motion.cfg.angle_step)
-        .ceil() as usize
-        * 2)
-    .max(8);
+        .ceil()
+        .max(8.0) as usize;
     let start = sc.vertices[0];
     let goal = *sc.vertices.last()?;
     let mut targets = Vec::with_capacity(n);
