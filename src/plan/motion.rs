@@ -173,8 +173,10 @@ impl ClearanceCache {
 const CLEARANCE_CAP: f64 = 0.05;
 
 /// Largest joint step (rad) between the FK points of `Motion::tip_arc_cumulative`: the
-/// chord of a 0.1 rad circular arc is within 0.05 % of the arc.
-const ARC_JOINT_STEP: f64 = 0.1;
+/// chord of a 0.2 rad circular arc is within 0.17 % of the arc, and the 10° waypoint
+/// segments of a task-space edge take one point each (0.1 rad took two: over the bench's
+/// first 10 runs per paper world, −2 % instructions, path medians of 50 runs +0.003 m).
+const ARC_JOINT_STEP: f64 = 0.2;
 
 /// The points `a + (i/k)(b − a)`, `i = 1..=k` (exactly `b` last), into `out`.
 fn push_joint_waypoints(
