@@ -25,8 +25,8 @@ const CULL_SLACK: f64 = 1e-9;
 const REF_MOVE: f64 = 0.1;
 
 /// Poles whose sphere clearance is below this at the reference centre are kept sorted
-/// (`Checker::ref_order`): with the motion validator's 5 cm cap and `REF_MOVE`, the others
-/// are never within reach of a check.
+/// (`Checker::ref_order`): with the motion validator's cap (at most 5 cm) and `REF_MOVE`,
+/// the others are never within reach of a check.
 const REF_NEAR: f64 = 0.05 + REF_MOVE;
 
 /// Whether a pair whose centres are `dist2` apart (squared) and whose bounding radii sum to

@@ -168,9 +168,11 @@ impl ClearanceCache {
     }
 }
 
-/// Clearances are computed up to this (m): beyond 5 cm the sphere bounds suffice (measured:
-/// fewer instructions than 0.1 or 0.25).
-const CLEARANCE_CAP: f64 = 0.05;
+/// Clearances are computed up to this (m): beyond it the sphere bounds suffice. Over the
+/// bench's first 10 runs per paper world (callgrind, median instructions per task-space
+/// plan): 4.88 M / 7.23 M at 4 cm, 4.92 / 7.55 at 3 cm, 5.06 / 7.39 at 5 cm, 5.43 / 7.78 at
+/// 7 cm (5D / 6D); joint space 2.07 / 2.37 at 4 cm, 2.14 / 2.42 at 5 cm.
+const CLEARANCE_CAP: f64 = 0.04;
 
 /// Largest joint step (rad) between the FK points of `Motion::tip_arc_cumulative`: the
 /// chord of a 0.2 rad circular arc is within 0.17 % of the arc, and the 10° waypoint
