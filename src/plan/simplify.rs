@@ -14,10 +14,12 @@ use crate::robot::{MAX_DOF, RobotKind};
 const MAX_WEIGHT_ROUNDS: usize = 6;
 const WEIGHT_FACTOR: f64 = 8.0;
 
-/// A shortcut path: vertices and the executed joint polyline through them.
+/// A shortcut path: vertices, the executed joint polyline through them, and the swing
+/// gripper's arc along it (m, `Motion::tip_arc`, from the edges' arcs as they were measured).
 pub struct Shortcut {
     pub vertices: Vec<State>,
     pub joint_path: Vec<[f64; MAX_DOF]>,
+    pub arc_m: f64,
 }
 
 /// Greedy shortcut: from each kept vertex, jump to the farthest later vertex reachable by a
@@ -38,6 +40,7 @@ pub fn shortcut(
     let mut out = vec![vertices[0].q];
     let mut i = 0;
     let mut buf = Vec::new();
+    let mut arc_m = 0.0;
     while i + 1 < vertices.len() {
         let mut found = None;
         for j in (i + 2..vertices.len()).rev() {
@@ -45,29 +48,35 @@ pub fn shortcut(
             let budget = arc[vertex_path_index[j]] - arc[vertex_path_index[i]] + 1e-9;
             // A joint-space edge's arc is known before its checks (6D joint space: a quarter
             // of the shortcut's checks went to edges that then swung too far).
-            if let Target::Joints(q) = &t
-                && motion.joint_segment_arc(&vertices[i].q, q, &mut buf) > budget
-            {
+            let joint_arc = match &t {
+                Target::Joints(q) => Some(motion.joint_segment_arc(&vertices[i].q, q, &mut buf)),
+                Target::Pose { .. } => None,
+            };
+            if joint_arc.is_some_and(|a| a > budget) {
                 continue;
             }
             buf.clear();
             buf.push(vertices[i].q);
             if let Some(st) = motion.edge(&vertices[i], &t, &mut buf)
                 && same_q(&st.q, &vertices[j].q, motion.space.dof)
-                && (matches!(t, Target::Joints(_)) || motion.tip_arc(&buf) <= budget)
             {
-                found = Some(j);
-                break;
+                let edge_arc = joint_arc.unwrap_or_else(|| motion.tip_arc(&buf));
+                if edge_arc <= budget {
+                    found = Some((j, edge_arc));
+                    break;
+                }
             }
         }
         let next = match found {
-            Some(j) => {
+            Some((j, edge_arc)) => {
                 out.extend_from_slice(&buf[1..]);
+                arc_m += edge_arc;
                 j
             }
             None => {
                 let (a, b) = (vertex_path_index[i], vertex_path_index[i + 1]);
                 out.extend_from_slice(&joint_path[a + 1..=b]);
+                arc_m += arc[b] - arc[a];
                 i + 1
             }
         };
@@ -80,6 +89,7 @@ pub fn shortcut(
     Shortcut {
         vertices: kept,
         joint_path: out,
+        arc_m,
     }
 }
 

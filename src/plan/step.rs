@@ -291,7 +291,7 @@ fn smooth_path(motion: &mut Motion<'_>, result: birrt::BiRrtResult) -> Smoothed 
         &result.vertex_path_index,
         &raw_arc,
     );
-    let shortcut_length_m = motion.tip_arc(&sc.joint_path);
+    let shortcut_length_m = sc.arc_m;
     let (middle, smoothed_length_m) = simplify::smooth(motion, &sc)
         .map(|spline| {
             let len = motion.tip_arc(&spline);
