@@ -28,7 +28,10 @@ use crate::world::Gripper;
 pub struct MotionConfig {
     /// Max swing-gripper translation between interpolated task states (m); the paper's 40 mm.
     pub task_step: f64,
-    /// Max orientation change between interpolated task states (rad).
+    /// Max orientation change between interpolated task states (rad). 8° against 4°: over
+    /// the bench's first 10 runs per paper world, median instructions per task-space plan
+    /// 4.82 M both (5D), 7.15 M → 6.52 M (6D); on the 177 generated trusses × 2 seeds, the
+    /// same 0 failures, 7.5 % fewer checks, path median 1.996 → 1.993 m.
     pub angle_step: f64,
     /// Max joint motion between consecutive IK solutions along an edge (rad); more is
     /// bisected (4 levels) to tell fast continuous motion from a jump to another IK branch.
@@ -49,7 +52,7 @@ impl Default for MotionConfig {
     fn default() -> Self {
         MotionConfig {
             task_step: 0.04,
-            angle_step: 4f64.to_radians(),
+            angle_step: 8f64.to_radians(),
             max_joint_jump: 10f64.to_radians(),
             sweep: 0.01,
             joint_fallback: true,
