@@ -402,7 +402,7 @@ impl<'a> Motion<'a> {
             self.stats.edges_colliding += 1;
             return None;
         }
-        let mut st = self.task_waypoints(from, to)?;
+        let mut st = self.task_waypoints(from, to, Some(&end))?;
         if jump(&st.q, &end.q, dof) > 0.0 {
             if !self.cfg.joint_fallback {
                 self.stats.edges_branch_jump += 1;
@@ -434,7 +434,7 @@ impl<'a> Motion<'a> {
     ) -> Option<State> {
         let to = self.space.target_of(exact);
         if let Target::Pose { .. } = to {
-            let st = self.task_waypoints(from, &to)?;
+            let st = self.task_waypoints(from, &to, Some(exact))?;
             if jump(&st.q, &exact.q, self.space.dof) <= 1e-6 {
                 // Validated as ending on the node itself, so the path through it has no
                 // segment left unproven (IK of the node's pose may differ in the last bits).
@@ -473,7 +473,7 @@ impl<'a> Motion<'a> {
             push_joint_waypoints(&from.q, q, self.joint_pieces(&from.q, q), dof, out);
             return Some(self.state_from_q(&q[..dof]));
         }
-        let st = self.task_waypoints(from, to)?;
+        let st = self.task_waypoints(from, to, None)?;
         out.extend_from_slice(&self.waypoints[1..]);
         Some(st)
     }
@@ -506,7 +506,7 @@ impl<'a> Motion<'a> {
     /// The IK-continuous joint waypoints of the task-space edge `from → to` into `waypoints`
     /// (from `from.q`), interpolated `task_step` / `angle_step` apart, and the state reached;
     /// `None` if IK fails or jumps (no check).
-    fn task_waypoints(&mut self, from: &State, to: &Target) -> Option<State> {
+    fn task_waypoints(&mut self, from: &State, to: &Target, end: Option<&State>) -> Option<State> {
         let k = match to {
             Target::Joints(_) => unreachable!("a joint target is a joint segment"),
             Target::Pose { p, n, rot } => {
@@ -530,7 +530,7 @@ impl<'a> Motion<'a> {
         for i in 1..=k {
             let s1 = i as f64 / k as f64;
             let s0 = (i - 1) as f64 / k as f64;
-            match self.refine(from, to, s0, s1, &prev, 0) {
+            match self.refine(from, to, (s0, s1), &prev, end, 0) {
                 Some(st) => prev = st,
                 None => {
                     chained = false;
@@ -599,17 +599,25 @@ impl<'a> Motion<'a> {
     }
 
     /// IK-continuous states from s0 (state `prev`) to s1, bisecting where a joint jumps.
+    /// `end`: a state already solved for `to` itself, taken as the last one where it is a
+    /// continuous step (one IK solution fewer per edge).
     fn refine(
         &mut self,
         from: &State,
         to: &Target,
-        s0: f64,
-        s1: f64,
+        (s0, s1): (f64, f64),
         prev: &State,
+        end: Option<&State>,
         depth: u32,
     ) -> Option<State> {
-        let t = self.space.interpolate(from, to, s1);
-        let Some(st) = self.realize(&t, prev) else {
+        let known = end.filter(|e| {
+            s1 >= 1.0 && jump(&e.q, &prev.q, self.space.dof) <= self.cfg.max_joint_jump
+        });
+        let solved = match known {
+            Some(e) => Some(*e),
+            None => self.realize(&self.space.interpolate(from, to, s1), prev),
+        };
+        let Some(st) = solved else {
             self.stats.edges_unreachable += 1;
             return None;
         };
@@ -622,8 +630,8 @@ impl<'a> Motion<'a> {
             return None;
         }
         let mid = 0.5 * (s0 + s1);
-        let m = self.refine(from, to, s0, mid, prev, depth + 1)?;
-        self.refine(from, to, mid, s1, &m, depth + 1)
+        let m = self.refine(from, to, (s0, mid), prev, end, depth + 1)?;
+        self.refine(from, to, (mid, s1), &m, end, depth + 1)
     }
 
     /// [`Self::advance_along_polyline`], remembering the segments it proves free.
