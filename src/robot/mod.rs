@@ -426,6 +426,7 @@ impl Robot {
         let poses = self.link_poses(base, &zero);
         let mut screws = [JointScrew::default(); MAX_DOF];
         self.joint_screws_into(base, &poses, &mut screws);
+        let chains = self.link_chains(base);
         let mut radii = vec![[0.0; MAX_DOF]; self.links.len()];
         for (link, _, edge, _) in &tree.order {
             let (tree::Edge::Forward { joint, .. } | tree::Edge::Reversed { joint, .. }) = edge
@@ -444,8 +445,18 @@ impl Robot {
                 }
             }
             let rigid_group = self.links[*link].group;
+            let off_axis = |v: Vector3<f64>| (v - dir * v.dot(&dir)).norm();
             for (i, l) in self.links.iter().enumerate().filter(|(i, _)| beyond[*i]) {
                 let rigid = l.group == rigid_group;
+                // The next moving joint toward link i: its pivot is fixed relative to this
+                // axis, so a point's distance from the axis is at most the pivot's plus the
+                // point's chain distance from that pivot (tighter where the pivot lies on
+                // the axis, as t1's on i1's).
+                let next = chains[i]
+                    .iter()
+                    .position(|&j| j == joint)
+                    .and_then(|k| chains[i].get(k + 1))
+                    .map(|&k| screws[k].pivot);
                 let mut r: f64 = 0.0;
                 for c in &l.capsules {
                     let w = c.transformed(&poses[i]);
@@ -454,9 +465,15 @@ impl Robot {
                         let d = e.coords - pivot;
                         let chain = d.z.abs() + (d.x * d.x + d.y * d.y).sqrt();
                         let from_axis = if rigid {
-                            (d - dir * d.dot(&dir)).norm()
+                            off_axis(d)
                         } else {
-                            chain
+                            let via_next = next.map_or(f64::INFINITY, |p| {
+                                let d2 = e.coords - p;
+                                off_axis(p - pivot)
+                                    + d2.z.abs()
+                                    + (d2.x * d2.x + d2.y * d2.y).sqrt()
+                            });
+                            chain.min(via_next)
                         };
                         r = r.max(chain.min(from_axis) + extra);
                     }
