@@ -446,6 +446,8 @@ impl Robot {
             }
             let rigid_group = self.links[*link].group;
             let off_axis = |v: Vector3<f64>| (v - dir * v.dot(&dir)).norm();
+            // The chain distance of a point `v` away: along the axis plus the lateral offset.
+            let chain_of = |v: Vector3<f64>| v.z.abs() + (v.x * v.x + v.y * v.y).sqrt();
             for (i, l) in self.links.iter().enumerate().filter(|(i, _)| beyond[*i]) {
                 let rigid = l.group == rigid_group;
                 // The next moving joint toward link i: its pivot is fixed relative to this
@@ -463,17 +465,11 @@ impl Robot {
                     let extra = if surface { w.radius } else { 0.0 };
                     for e in [w.a, w.b] {
                         let d = e.coords - pivot;
-                        let chain = d.z.abs() + (d.x * d.x + d.y * d.y).sqrt();
+                        let chain = chain_of(d);
                         let from_axis = if rigid {
                             off_axis(d)
                         } else {
-                            let via_next = next.map_or(f64::INFINITY, |p| {
-                                let d2 = e.coords - p;
-                                off_axis(p - pivot)
-                                    + d2.z.abs()
-                                    + (d2.x * d2.x + d2.y * d2.y).sqrt()
-                            });
-                            chain.min(via_next)
+                            next.map_or(chain, |p| off_axis(p - pivot) + chain_of(e.coords - p))
                         };
                         r = r.max(chain.min(from_axis) + extra);
                     }

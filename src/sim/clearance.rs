@@ -553,7 +553,7 @@ mod tests {
         );
         let d = signed_distance(&p1, &cylinder, &p2, &cuboid, 0.05);
         assert!((d - 0.00867).abs() < 2e-4, "{d}");
-        // Apart beyond the prediction: the prediction, a lower bound.
+        // Well apart, parry's distance is positive and stands as it is.
         let far = Pose::from_parts(p2.translation + Vector::new(0.0, 0.0, 1.0), p2.rotation);
         let d = signed_distance(&p1, &cylinder, &far, &cuboid, 0.05);
         assert!(d >= 0.05, "{d}");
