@@ -28,13 +28,15 @@ pub struct Shortcut {
 /// falls back to a joint segment can be short between its ends yet swing the gripper
 /// metres). Where no shortcut exists, the validated tree edge (`joint_path` between the two
 /// vertices, found by `vertex_path_index`) is kept as it is. `arc` is
-/// `motion.tip_arc_cumulative(joint_path)`.
+/// `motion.tip_arc_cumulative(joint_path)`. `ends_refuted`: the straight edge from the first
+/// to the last vertex is known to fail, so it is not tried again.
 pub fn shortcut(
     motion: &mut Motion<'_>,
     vertices: &[State],
     joint_path: &[[f64; MAX_DOF]],
     vertex_path_index: &[usize],
     arc: &[f64],
+    ends_refuted: bool,
 ) -> Shortcut {
     let mut kept = vec![vertices[0]];
     let mut out = vec![vertices[0].q];
@@ -44,6 +46,9 @@ pub fn shortcut(
     while i + 1 < vertices.len() {
         let mut found = None;
         for j in (i + 2..vertices.len()).rev() {
+            if ends_refuted && i == 0 && j + 1 == vertices.len() {
+                continue;
+            }
             let t = motion.space.target_of(&vertices[j]);
             let budget = arc[vertex_path_index[j]] - arc[vertex_path_index[i]] + 1e-9;
             // A joint-space edge's arc is known before its checks (6D joint space: a quarter

@@ -284,12 +284,17 @@ struct Smoothed {
 fn smooth_path(motion: &mut Motion<'_>, result: birrt::BiRrtResult) -> Smoothed {
     let raw_arc = motion.tip_arc_cumulative(&result.joint_path);
     let raw_length_m = raw_arc.last().copied().unwrap_or(0.0);
+    // A tree path (more than the two roots) means the Bi-RRT's first edge, the straight one
+    // between the roots, failed: the shortcut's first candidate is that same edge (the same
+    // IK chain, or the same joint segment where the chain ends on another branch). Over the
+    // bench's first 10 runs per paper world it failed every time, after 12–15 IK solutions.
     let sc = simplify::shortcut(
         motion,
         &result.vertices,
         &result.joint_path,
         &result.vertex_path_index,
         &raw_arc,
+        result.vertices.len() > 2,
     );
     let shortcut_length_m = sc.arc_m;
     let (middle, smoothed_length_m) = simplify::smooth(motion, &sc)
