@@ -214,26 +214,60 @@ impl Pair<'_> {
         )
     }
 
-    /// The largest `y ≤ y_cap` admissible with `x = r·y ≤ x_cap`: per joint `|2 r y³ (d r − e)|
-    /// ≤ a y (1 + r)`, i.e. `y² ≤ a (1 + r) / (2 r |d r − e|)`.
-    fn largest_rate_at_ratio(&self, r: f64, x_cap: f64, y_cap: f64) -> f64 {
-        let mut y = y_cap.min(x_cap / r);
-        for ((e, d), a) in self.e.iter().zip(self.d).zip(self.amax) {
-            let den = 2.0 * r * (d * r - e).abs();
-            if den > 0.0 {
-                y = y.min((a * (1.0 + r) / den).sqrt());
+    /// The largest `y` from which some `x ≤ x_cap` is admissible, in closed form. With `x =
+    /// r·y`, the constraints divided by `y³` leave, per joint, `y² ≤ Y_j(r)² = a (1 + r) /
+    /// (2 r |d r − e|)`, so at ratio `r` the admissible `y` are `[0, G(r)]`, `G = min(x_cap/r,
+    /// min_j Y_j)`, and the answer is the peak of `G` over the speed-ratio interval. Neither
+    /// `x_cap/r` nor a `Y_j` has an interior local maximum (each falls, or falls and rises
+    /// between its poles at 0 and `e/d`), so the peak is at an end of the interval or where
+    /// two of them cross: two joints where `a_j |d_k r − e_k| = a_k |d_j r − e_j|` (linear),
+    /// a joint and the cap where `a r (1 + r) = 2 x_cap² |d r − e|` (quadratic).
+    fn peak_controllable(&self, x_cap: f64) -> f64 {
+        let (e, d, a) = (self.e, self.d, self.amax);
+        let (lo, hi) = (
+            self.length_ratio / MAX_SPEED_RATIO,
+            self.length_ratio * MAX_SPEED_RATIO,
+        );
+        let g2 = |r: f64| {
+            let mut g = (x_cap / r) * (x_cap / r);
+            for j in 0..d.len() {
+                let den = 2.0 * r * (d[j] * r - e[j]).abs();
+                if den > 0.0 {
+                    g = g.min(a[j] * (1.0 + r) / den);
+                }
+            }
+            g
+        };
+        let mut best = g2(lo).max(g2(hi));
+        let mut consider = |r: f64| {
+            if r > lo && r < hi {
+                best = best.max(g2(r));
+            }
+        };
+        let x2 = 2.0 * x_cap * x_cap;
+        for j in 0..d.len() {
+            for sign in [1.0, -1.0] {
+                for k in j + 1..d.len() {
+                    let den = a[j] * d[k] - sign * a[k] * d[j];
+                    if den != 0.0 {
+                        consider((a[j] * e[k] - sign * a[k] * e[j]) / den);
+                    }
+                }
+                let roots = quadratic_roots(a[j], a[j] - sign * x2 * d[j], sign * x2 * e[j]);
+                roots.into_iter().flatten().for_each(&mut consider);
             }
         }
-        y
+        best.sqrt()
     }
 
-    /// The largest `y ≤ y_cap` from which some `x ≤ x_cap` is admissible, to a relative
-    /// 1e-7 (from below, so always admissible; far finer than the 1e-4 at which the rates are
-    /// tested locally maximal). The admissible `y` form an interval `[0, ·]` (if `(y, x)` is
+    /// The largest `y ≤ y_cap` from which some `x ≤ x_cap` is admissible, from below (so
+    /// always admissible). The admissible `y` form an interval `[0, ·]` (if `(y, x)` is
     /// admissible so is `(λy, λx)`, λ < 1). Usually its end is reached with `x = x_cap`, which
-    /// [`Self::largest_prev_rate`] solves in closed form, or with `x` at the speed ratio's
-    /// lower end ([`Self::largest_rate_at_ratio`]); a test just above confirms either, and
-    /// bisection finds the end otherwise.
+    /// [`Self::largest_prev_rate`] solves in closed form and a test just above confirms (to a
+    /// relative 1e-7); otherwise [`Self::peak_controllable`] gives it, taken 1e-9 below. On
+    /// paper-6d S1 (seed 1) that is 32 of 202 segments, 27 of which took a bisection of
+    /// about 23 tests before. The bisection remains for a peak that rounding left
+    /// inadmissible (none on the paper and climb worlds' plans).
     fn largest_controllable(&self, x_cap: f64, y_cap: f64) -> f64 {
         const REL: f64 = 1e-7;
         let ok = |y: f64| self.largest_rate(y, x_cap).is_some();
@@ -250,17 +284,24 @@ impl Pair<'_> {
             }
             lo = y * (1.0 + REL);
         }
-        // Otherwise the end is most often reached with the next segment as slow as the speed
-        // ratio allows, x = y·(|e|/|d|)/3 (on the paper worlds' joint-space plans most of the
-        // bisections, 23 tests each, ended there).
-        let y = self.largest_rate_at_ratio(self.length_ratio / MAX_SPEED_RATIO, x_cap, y_cap);
-        if y >= lo && ok(y) && !ok(y * (1.0 + REL)) {
+        let y = self.peak_controllable(x_cap).min(y_cap) * (1.0 - 1e-9);
+        if y >= lo && ok(y) {
             return y;
         }
+        self.bisect_controllable(x_cap, y_cap, lo)
+    }
+
+    /// [`Self::largest_controllable`] by bisection from an admissible `lo`, to a relative 1e-7.
+    fn bisect_controllable(&self, x_cap: f64, y_cap: f64, mut lo: f64) -> f64 {
+        const REL: f64 = 1e-7;
         let mut hi = y_cap;
         while hi - lo > REL * hi {
             let mid = 0.5 * (lo + hi);
-            if ok(mid) { lo = mid } else { hi = mid }
+            if self.largest_rate(mid, x_cap).is_some() {
+                lo = mid
+            } else {
+                hi = mid
+            }
         }
         lo
     }
@@ -791,6 +832,65 @@ mod tests {
             let (vr, ar) = worst_ratios(&qs, &ts, &v, &a);
             assert!(vr <= 1.0 + 1e-6 && ar <= 1.0 + 1e-6, "v {vr}, a {ar}");
         }
+    }
+
+    /// The closed-form peak of the controllable rates against bisection on `largest_rate`
+    /// (itself tested against every candidate below), on random pairs as there.
+    #[test]
+    fn controllable_peak_equals_bisection() {
+        let mut rng = ChaCha8Rng::seed_from_u64(34);
+        let (mut capped, mut peaked) = (0, 0);
+        for case in 0..20_000 {
+            let dof = rng.gen_range(1..7);
+            let mut motion = || {
+                (0..dof)
+                    .map(|_| {
+                        if rng.gen_bool(0.1) {
+                            0.0
+                        } else {
+                            rng.gen_range(-0.02..0.02)
+                        }
+                    })
+                    .collect::<Vec<f64>>()
+            };
+            let (e, d) = (motion(), motion());
+            let amax: Vec<f64> = (0..dof).map(|_| rng.gen_range(0.2..5.0)).collect();
+            let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm(&e) == 0.0 || norm(&d) == 0.0 {
+                continue;
+            }
+            let pair = Pair {
+                e: &e,
+                d: &d,
+                amax: &amax,
+                length_ratio: norm(&e) / norm(&d),
+            };
+            let x_cap = 10f64.powf(rng.gen_range(0.0..3.0));
+            let y_cap = 10f64.powf(rng.gen_range(0.0..3.0));
+            let bisected = pair.bisect_controllable(x_cap, y_cap, 0.0);
+            let peak = pair.peak_controllable(x_cap);
+            if peak >= y_cap {
+                capped += 1;
+                assert!(bisected >= y_cap * (1.0 - 2e-7), "case {case}");
+                continue;
+            }
+            peaked += 1;
+            assert!(
+                (peak - bisected).abs() <= 2e-7 * peak,
+                "case {case}: peak {peak}, bisection {bisected}"
+            );
+            let y = peak * (1.0 - 1e-9);
+            assert!(pair.largest_rate(y, x_cap).is_some(), "case {case}");
+            let controllable = pair.largest_controllable(x_cap, y_cap);
+            assert!(
+                (controllable - bisected).abs() <= 2e-7 * peak,
+                "case {case}"
+            );
+        }
+        assert!(
+            capped > 1000 && peaked > 1000,
+            "{capped} capped, {peaked} peaked"
+        );
     }
 
     /// The walk of `largest_admissible` against testing every candidate (both ends and every
