@@ -16,6 +16,14 @@
 //! through a straight joint segment (`Motion::edge_onto`) instead of being trapped there.
 //! Measured over the bench's first 10 runs of paper-6d: −10 % instructions (median), and
 //! the 95th percentile time of 50 runs halved.
+//!
+//! Tree edges are proven lazily in task space (`BiRrtConfig::lazy_edges`): an extension is
+//! checked at its end and middle, where nearly every colliding one fails (over 20 plans per
+//! paper world, 543 of 552 failing extensions failed there), and the conservative advancement
+//! that proves the rest waits until a path keeps the edge: most tree edges are replaced by the
+//! shortcut and never need it (`simplify::shortcut` proves the ones it keeps, and a kept edge
+//! that collides sends the search back, eagerly). Over the bench's first 10 runs (callgrind,
+//! median instructions per plan): 4.57 M → 3.27 M (paper-5d), 6.21 M → 5.01 M (paper-6d).
 
 use std::time::{Duration, Instant};
 
@@ -38,6 +46,9 @@ pub struct BiRrtConfig {
     pub goal_bias: f64,
     /// Max metric distance of one extension (normalised metric).
     pub range: f64,
+    /// Check tree edges at their end and middle only, leaving the rest of their proof to
+    /// the edges a path keeps (module doc).
+    pub lazy_edges: bool,
 }
 
 impl Default for BiRrtConfig {
@@ -48,6 +59,7 @@ impl Default for BiRrtConfig {
             time_limit: Duration::from_secs(30),
             goal_bias: 0.05,
             range: 0.08,
+            lazy_edges: true,
         }
     }
 }
@@ -187,10 +199,14 @@ impl Grower<'_, '_> {
             self.motion.space.interpolate(&from, t, self.cfg.range / d)
         };
         self.scratch.clear();
+        // A tree edge is checked at its end and middle; the rest of its proof waits until a
+        // path keeps it (module doc).
+        self.motion.lazy_edges = self.cfg.lazy_edges;
         let edge = match exact {
             Some(e) if reach => self.motion.edge_onto(&from, e, &mut self.scratch),
             _ => self.motion.edge(&from, &goal, &mut self.scratch),
         };
+        self.motion.lazy_edges = false;
         let Some(st) = edge else {
             return Extend::Trapped;
         };

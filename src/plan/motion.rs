@@ -116,6 +116,9 @@ pub struct Motion<'a> {
     failed_segment: usize,
     /// Measure IK and collision time (costs two clock reads per call).
     pub timed: bool,
+    /// Edges are checked at their end and middle only and not recorded as proven (the
+    /// Bi-RRT's tree edges: see `birrt`); [`Self::prove_polyline`] completes a proof.
+    pub lazy_edges: bool,
 }
 
 /// A joint segment by the bits of its endpoints, the smaller end first.
@@ -234,6 +237,7 @@ impl<'a> Motion<'a> {
             clearance_cache: ClearanceCache::default(),
             failed_segment: 0,
             timed: false,
+            lazy_edges: false,
         }
     }
 
@@ -375,7 +379,12 @@ impl<'a> Motion<'a> {
             self.waypoints.clear();
             self.waypoints.push(from.q);
             self.waypoints.push(*q);
-            if !self.advance_along_polyline() {
+            let free = if self.lazy_edges {
+                self.end_and_middle_free()
+            } else {
+                self.advance_along_polyline()
+            };
+            if !free {
                 self.stats.edges_colliding += 1;
                 return None;
             }
@@ -387,7 +396,9 @@ impl<'a> Motion<'a> {
                 dof,
                 &mut self.waypoints,
             );
-            self.remember_proven();
+            if !self.lazy_edges {
+                self.remember_proven();
+            }
             out.extend_from_slice(&self.waypoints[1..]);
             return Some(self.state_from_q(&q[..dof]));
         }
@@ -413,7 +424,7 @@ impl<'a> Motion<'a> {
             self.stats.joint_fallbacks += 1;
             st = end;
         }
-        if !self.polyline_free() {
+        if !self.edge_polyline_free() {
             self.stats.edges_colliding += 1;
             return None;
         }
@@ -441,7 +452,7 @@ impl<'a> Motion<'a> {
                 if let Some(last) = self.waypoints.last_mut() {
                     *last = exact.q;
                 }
-                if !self.polyline_free() {
+                if !self.edge_polyline_free() {
                     self.stats.edges_colliding += 1;
                     return None;
                 }
@@ -634,6 +645,34 @@ impl<'a> Motion<'a> {
         self.refine(from, to, (mid, s1), &m, end, depth + 1)
     }
 
+    /// An edge's polyline check: [`Self::polyline_free`], or with `lazy_edges` its end and
+    /// middle only.
+    fn edge_polyline_free(&mut self) -> bool {
+        if self.lazy_edges {
+            self.end_and_middle_free()
+        } else {
+            self.polyline_free()
+        }
+    }
+
+    /// Proves the joint polyline `path` free (its first point known free) unless each of its
+    /// segments already is: the edges that [`Self::lazy_edges`] left unproven.
+    pub fn prove_polyline(&mut self, path: &[[f64; MAX_DOF]]) -> bool {
+        let proven = path
+            .windows(2)
+            .all(|w| w[0] == w[1] || self.proven.contains(&segment_key(&w[0], &w[1])));
+        if proven {
+            return true;
+        }
+        self.waypoints.clear();
+        self.waypoints.extend_from_slice(path);
+        let free = self.polyline_free();
+        if !free {
+            self.stats.edges_colliding += 1;
+        }
+        free
+    }
+
     /// [`Self::advance_along_polyline`], remembering the segments it proves free.
     fn polyline_free(&mut self) -> bool {
         if !self.advance_along_polyline() {
@@ -656,29 +695,13 @@ impl<'a> Motion<'a> {
     /// motion bounded by its own joints' radii (`Checker::rates`); see the proof inside. In
     /// open space strides are long; near obstacles they shrink to 2m of motion.
     fn advance_along_polyline(&mut self) -> bool {
-        let n = self.waypoints.len();
-        if n < 2 {
+        if self.waypoints.len() < 2 {
             return true;
         }
-        let seg_sweep: Vec<f64> = (1..n)
-            .map(|i| self.sweep_bound(&self.waypoints[i - 1], &self.waypoints[i]))
-            .collect();
-        let total: f64 = seg_sweep.iter().sum();
-        // The end first, with its clearances kept for the last stride.
-        let cap = CLEARANCE_CAP;
-        let last = self.waypoints[n - 1];
-        self.failed_segment = n - 2;
-        if !self.refill_end_clearances(&last, cap) {
+        if !self.end_and_middle_free() {
             return false;
         }
-        std::mem::swap(&mut self.clear_end, &mut self.clear_b);
-        if total > self.cfg.sweep {
-            let mid = self.point_at(&seg_sweep, 0.5 * total);
-            self.failed_segment = mid.0;
-            if !self.collision_free(&self.point_on(mid)[..self.space.dof]) {
-                return false;
-            }
-        }
+        let cap = CLEARANCE_CAP;
         // Conservative advancement with a budget per link (vs the poles) and per self pair.
         // Two checked configurations A and B with clearances c_A, c_B (per entry k) prove
         // the stretch between them free (clearance ≥ 0 throughout) when entry k's points
@@ -742,6 +765,34 @@ impl<'a> Motion<'a> {
             at = s;
             self.measure_near(at);
         }
+    }
+
+    /// The first checks of [`Self::advance_along_polyline`]: the polyline's end (its
+    /// clearances kept in `clear_end` for the last stride), then, where the polyline sweeps
+    /// farther than `cfg.sweep`, its middle by sweep. Nearly every colliding edge fails here.
+    fn end_and_middle_free(&mut self) -> bool {
+        let n = self.waypoints.len();
+        if n < 2 {
+            return true;
+        }
+        let seg_sweep: Vec<f64> = (1..n)
+            .map(|i| self.sweep_bound(&self.waypoints[i - 1], &self.waypoints[i]))
+            .collect();
+        let total: f64 = seg_sweep.iter().sum();
+        let last = self.waypoints[n - 1];
+        self.failed_segment = n - 2;
+        if !self.refill_end_clearances(&last, CLEARANCE_CAP) {
+            return false;
+        }
+        std::mem::swap(&mut self.clear_end, &mut self.clear_b);
+        if total > self.cfg.sweep {
+            let mid = self.point_at(&seg_sweep, 0.5 * total);
+            self.failed_segment = mid.0;
+            if !self.collision_free(&self.point_on(mid)[..self.space.dof]) {
+                return false;
+            }
+        }
+        true
     }
 
     /// [`Self::reach`] with every entry allowed c_A + m + boldness·(c_A − m) of motion

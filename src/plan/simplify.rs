@@ -26,8 +26,9 @@ pub struct Shortcut {
 /// valid straight edge (in the planning space) that lands on the same joints and does not
 /// swing the gripper farther than the path it replaces (by the executed arc: an edge that
 /// falls back to a joint segment can be short between its ends yet swing the gripper
-/// metres). Where no shortcut exists, the validated tree edge (`joint_path` between the two
-/// vertices, found by `vertex_path_index`) is kept as it is. `arc` is
+/// metres). Where no shortcut exists, the tree edge (`joint_path` between the two vertices,
+/// found by `vertex_path_index`) is kept as it is, proven free first where the search left it
+/// unproven (`Motion::lazy_edges`); `None` when such an edge collides. `arc` is
 /// `motion.tip_arc_cumulative(joint_path)`. `ends_refuted`: the straight edge from the first
 /// to the last vertex is known to fail, so it is not tried again.
 pub fn shortcut(
@@ -37,7 +38,7 @@ pub fn shortcut(
     vertex_path_index: &[usize],
     arc: &[f64],
     ends_refuted: bool,
-) -> Shortcut {
+) -> Option<Shortcut> {
     let mut kept = vec![vertices[0]];
     let mut out = vec![vertices[0].q];
     let mut i = 0;
@@ -80,6 +81,9 @@ pub fn shortcut(
             }
             None => {
                 let (a, b) = (vertex_path_index[i], vertex_path_index[i + 1]);
+                if !motion.prove_polyline(&joint_path[a..=b]) {
+                    return None;
+                }
                 out.extend_from_slice(&joint_path[a + 1..=b]);
                 arc_m += arc[b] - arc[a];
                 i + 1
@@ -91,11 +95,11 @@ pub fn shortcut(
         kept.push(vertices[next]);
         i = next;
     }
-    Shortcut {
+    Some(Shortcut {
         vertices: kept,
         joint_path: out,
         arc_m,
-    }
+    })
 }
 
 fn same_q(a: &[f64; MAX_DOF], b: &[f64; MAX_DOF], dof: usize) -> bool {

@@ -281,7 +281,7 @@ struct Smoothed {
 
 /// Smoothing: shortcut, then the B-spline, which replaces the shortcut polyline unless it
 /// swings the gripper farther (its edges may fall back to joint segments too).
-fn smooth_path(motion: &mut Motion<'_>, result: birrt::BiRrtResult) -> Smoothed {
+fn smooth_path(motion: &mut Motion<'_>, result: birrt::BiRrtResult) -> Option<Smoothed> {
     let raw_arc = motion.tip_arc_cumulative(&result.joint_path);
     let raw_length_m = raw_arc.last().copied().unwrap_or(0.0);
     // A tree path (more than the two roots) means the Bi-RRT's first edge, the straight one
@@ -295,7 +295,7 @@ fn smooth_path(motion: &mut Motion<'_>, result: birrt::BiRrtResult) -> Smoothed 
         &result.vertex_path_index,
         &raw_arc,
         result.vertices.len() > 2,
-    );
+    )?;
     let shortcut_length_m = sc.arc_m;
     let (middle, smoothed_length_m) = simplify::smooth(motion, &sc)
         .map(|spline| {
@@ -304,12 +304,56 @@ fn smooth_path(motion: &mut Motion<'_>, result: birrt::BiRrtResult) -> Smoothed 
         })
         .filter(|(_, len)| *len <= shortcut_length_m)
         .unwrap_or_else(|| (sc.joint_path.clone(), shortcut_length_m));
-    Smoothed {
+    Some(Smoothed {
         result,
         raw_length_m,
         shortcut_length_m,
         middle,
         smoothed_length_m,
+    })
+}
+
+/// One Bi-RRT search between `start` and `goal` and its smoothing. The search proves tree
+/// edges lazily (`BiRrtConfig::lazy_edges`); where the path keeps one that then collides, the
+/// pair is searched again with every tree edge proven as it is added. Each search's counters
+/// are added to `total`, and the smoothing's time to `smoothing_time_s`.
+#[allow(clippy::too_many_arguments)]
+fn search<R: Rng>(
+    motion: &mut Motion<'_>,
+    start: State,
+    goal: State,
+    cfg: &BiRrtConfig,
+    deadline: Instant,
+    rng: &mut R,
+    total: &mut BiRrtStats,
+    smoothing_time_s: &mut f64,
+) -> Result<Smoothed, BiRrtFailure> {
+    let mut cfg = *cfg;
+    loop {
+        let searched = birrt::plan(motion, start, goal, &cfg, rng);
+        let stats = match &searched {
+            Ok(r) => r.stats,
+            Err((_, s)) => *s,
+        };
+        total.iterations += stats.iterations;
+        total.tree_nodes = stats.tree_nodes;
+        total.sampling_time_s += stats.sampling_time_s;
+        total.nearest_time_s += stats.nearest_time_s;
+        let r = searched.map_err(|(f, _)| f)?;
+        let t_smooth = Instant::now();
+        let smoothed = smooth_path(motion, r);
+        *smoothing_time_s += t_smooth.elapsed().as_secs_f64();
+        match smoothed {
+            Some(s) => return Ok(s),
+            None if cfg.lazy_edges => {
+                cfg.lazy_edges = false;
+                cfg.time_limit = deadline.saturating_duration_since(Instant::now());
+            }
+            None => {
+                debug_assert!(false, "a proven tree edge failed its proof");
+                return Err(BiRrtFailure::NodeLimit);
+            }
+        }
     }
 }
 
@@ -433,20 +477,28 @@ pub fn plan_step<R: Rng>(
             continue;
         };
         let mut cfg = opts.rrt;
+        // Joint-space tree edges are proven as they are added: there, 27 of 50 plans per paper
+        // world (steps in turn, seeds 1–50) kept a lazily accepted edge that then collided,
+        // and each such plan searches again (task space: 1 of 50 for 5D, 5 for 6D).
+        cfg.lazy_edges &= motion.space.kind == SpaceKind::Task;
         cfg.time_limit = opts.rrt.time_limit.saturating_sub(t_start.elapsed());
         if cfg.time_limit.is_zero() {
             failure = BiRrtFailure::TimeLimit;
             break;
         }
-        match birrt::plan(&mut motion, start, goal, &cfg, rng) {
-            Ok(r) => {
-                total.iterations += r.stats.iterations;
-                total.tree_nodes = r.stats.tree_nodes;
-                total.sampling_time_s += r.stats.sampling_time_s;
-                total.nearest_time_s += r.stats.nearest_time_s;
-                let t_smooth = Instant::now();
-                let path = smooth_path(&mut motion, r);
-                smoothing_time_s += t_smooth.elapsed().as_secs_f64();
+        let deadline = t_start + opts.rrt.time_limit;
+        let searched = search(
+            &mut motion,
+            start,
+            goal,
+            &cfg,
+            deadline,
+            rng,
+            &mut total,
+            &mut smoothing_time_s,
+        );
+        match searched {
+            Ok(path) => {
                 let long = path.smoothed_length_m
                     > (LONG_PATH_RATIO * (goal.p - start.p).norm())
                         .max(LONG_PATH_TURNS * std::f64::consts::PI * robot.dims.l234());
@@ -463,13 +515,7 @@ pub fn plan_step<R: Rng>(
                 }
                 retries += 1;
             }
-            Err((f, s)) => {
-                failure = f;
-                total.iterations += s.iterations;
-                total.tree_nodes = s.tree_nodes;
-                total.sampling_time_s += s.sampling_time_s;
-                total.nearest_time_s += s.nearest_time_s;
-            }
+            Err(f) => failure = f,
         }
     }
     let Some((i, j, smoothed)) = found else {
