@@ -116,9 +116,12 @@ pub struct Motion<'a> {
     failed_segment: usize,
     /// Measure IK and collision time (costs two clock reads per call).
     pub timed: bool,
-    /// Edges are checked at their end and middle only and not recorded as proven (the
-    /// Bi-RRT's tree edges: see `birrt`); [`Self::prove_polyline`] completes a proof.
-    pub lazy_edges: bool,
+    /// 0: edges are proven (conservative advancement). d > 0: an edge is checked at its end
+    /// and, where it sweeps farther than `cfg.sweep`, at the 2^d − 1 points that cut its
+    /// sweep into equal parts (middle first), and is not recorded as proven: the Bi-RRT's tree
+    /// edges (d = 1, see `birrt`) and the shortcut's candidates (`simplify::shortcut`).
+    /// [`Self::prove_polyline`] completes a proof.
+    pub edge_probes: u32,
 }
 
 /// A joint segment by the bits of its endpoints, the smaller end first.
@@ -237,7 +240,7 @@ impl<'a> Motion<'a> {
             clearance_cache: ClearanceCache::default(),
             failed_segment: 0,
             timed: false,
-            lazy_edges: false,
+            edge_probes: 0,
         }
     }
 
@@ -379,8 +382,8 @@ impl<'a> Motion<'a> {
             self.waypoints.clear();
             self.waypoints.push(from.q);
             self.waypoints.push(*q);
-            let free = if self.lazy_edges {
-                self.end_and_middle_free()
+            let free = if self.edge_probes > 0 {
+                self.end_and_probes_free(self.edge_probes)
             } else {
                 self.advance_along_polyline()
             };
@@ -396,7 +399,7 @@ impl<'a> Motion<'a> {
                 dof,
                 &mut self.waypoints,
             );
-            if !self.lazy_edges {
+            if self.edge_probes == 0 {
                 self.remember_proven();
             }
             out.extend_from_slice(&self.waypoints[1..]);
@@ -645,18 +648,17 @@ impl<'a> Motion<'a> {
         self.refine(from, to, (mid, s1), &m, end, depth + 1)
     }
 
-    /// An edge's polyline check: [`Self::polyline_free`], or with `lazy_edges` its end and
-    /// middle only.
+    /// An edge's polyline check: [`Self::polyline_free`], or its probes (`edge_probes`).
     fn edge_polyline_free(&mut self) -> bool {
-        if self.lazy_edges {
-            self.end_and_middle_free()
+        if self.edge_probes > 0 {
+            self.end_and_probes_free(self.edge_probes)
         } else {
             self.polyline_free()
         }
     }
 
     /// Proves the joint polyline `path` free (its first point known free) unless each of its
-    /// segments already is: the edges that [`Self::lazy_edges`] left unproven.
+    /// segments already is: the edges that [`Self::edge_probes`] left unproven.
     pub fn prove_polyline(&mut self, path: &[[f64; MAX_DOF]]) -> bool {
         let proven = path
             .windows(2)
@@ -698,7 +700,7 @@ impl<'a> Motion<'a> {
         if self.waypoints.len() < 2 {
             return true;
         }
-        if !self.end_and_middle_free() {
+        if !self.end_and_probes_free(1) {
             return false;
         }
         let cap = CLEARANCE_CAP;
@@ -767,10 +769,11 @@ impl<'a> Motion<'a> {
         }
     }
 
-    /// The first checks of [`Self::advance_along_polyline`]: the polyline's end (its
-    /// clearances kept in `clear_end` for the last stride), then, where the polyline sweeps
-    /// farther than `cfg.sweep`, its middle by sweep. Nearly every colliding edge fails here.
-    fn end_and_middle_free(&mut self) -> bool {
+    /// The polyline's end (its clearances kept in `clear_end` for the last stride of
+    /// [`Self::advance_along_polyline`], whose first checks these are with `depth` 1), then,
+    /// where it sweeps farther than `cfg.sweep`, the 2^depth − 1 points that cut its sweep
+    /// into equal parts, the middle first, then the quarters, and so on.
+    fn end_and_probes_free(&mut self, depth: u32) -> bool {
         let n = self.waypoints.len();
         if n < 2 {
             return true;
@@ -786,10 +789,15 @@ impl<'a> Motion<'a> {
         }
         std::mem::swap(&mut self.clear_end, &mut self.clear_b);
         if total > self.cfg.sweep {
-            let mid = self.point_at(&seg_sweep, 0.5 * total);
-            self.failed_segment = mid.0;
-            if !self.collision_free(&self.point_on(mid)[..self.space.dof]) {
-                return false;
+            for level in 1..=depth {
+                let parts = 1u32 << level;
+                for k in (1..parts).step_by(2) {
+                    let p = self.point_at(&seg_sweep, total * k as f64 / parts as f64);
+                    self.failed_segment = p.0;
+                    if !self.collision_free(&self.point_on(p)[..self.space.dof]) {
+                        return false;
+                    }
+                }
             }
         }
         true

@@ -28,9 +28,11 @@ pub struct Shortcut {
 /// falls back to a joint segment can be short between its ends yet swing the gripper
 /// metres). Where no shortcut exists, the tree edge (`joint_path` between the two vertices,
 /// found by `vertex_path_index`) is kept as it is, proven free first where the search left it
-/// unproven (`Motion::lazy_edges`); `None` when such an edge collides. `arc` is
-/// `motion.tip_arc_cumulative(joint_path)`. `ends_refuted`: the straight edge from the first
-/// to the last vertex is known to fail, so it is not tried again.
+/// unproven (`Motion::edge_probes`); `None` when such an edge collides. With `probes` > 0
+/// the candidates are only probed (`Motion::edge_probes`), not proven: the caller proves the
+/// polyline where it keeps it. `arc` is `motion.tip_arc_cumulative(joint_path)`.
+/// `ends_refuted`: the straight edge from the first to the last vertex is known to fail, so it
+/// is not tried again.
 pub fn shortcut(
     motion: &mut Motion<'_>,
     vertices: &[State],
@@ -38,6 +40,7 @@ pub fn shortcut(
     vertex_path_index: &[usize],
     arc: &[f64],
     ends_refuted: bool,
+    probes: u32,
 ) -> Option<Shortcut> {
     let mut kept = vec![vertices[0]];
     let mut out = vec![vertices[0].q];
@@ -63,7 +66,10 @@ pub fn shortcut(
             }
             buf.clear();
             buf.push(vertices[i].q);
-            if let Some(st) = motion.edge(&vertices[i], &t, &mut buf)
+            motion.edge_probes = probes;
+            let reached = motion.edge(&vertices[i], &t, &mut buf);
+            motion.edge_probes = 0;
+            if let Some(st) = reached
                 && same_q(&st.q, &vertices[j].q, motion.space.dof)
             {
                 let edge_arc = joint_arc.unwrap_or_else(|| motion.tip_arc(&buf));

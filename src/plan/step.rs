@@ -279,38 +279,65 @@ struct Smoothed {
     smoothed_length_m: f64,
 }
 
+/// The shortcut's candidates in task space are probed at the 2^3 − 1 points that cut their
+/// sweep into eighths (`Motion::edge_probes`), not proven: the spline, proven itself,
+/// replaced the shortcut polyline in 36 (6D) and 23 (5D) of 50 plans per paper world (steps
+/// in turn, seeds 1–50), and where it did not, a probed edge the polyline kept collided in 1
+/// plan of 50 for either robot (the shortcut is then made again, proven). Callgrind over the
+/// same 50 runs, median (mean) instructions per plan: 4.84 M (5.03) → 4.16 M (4.46) for 6D,
+/// 3.48 M (3.74) → 3.37 M (3.45) for 5D; 15 probes cost more than they saved.
+const SHORTCUT_PROBES: u32 = 3;
+
 /// Smoothing: shortcut, then the B-spline, which replaces the shortcut polyline unless it
-/// swings the gripper farther (its edges may fall back to joint segments too).
+/// swings the gripper farther (its edges may fall back to joint segments too). A polyline
+/// kept is proven first; where a probed shortcut edge of it collides, the shortcut is made
+/// again with every edge proven. `None` when a kept tree edge collides.
 fn smooth_path(motion: &mut Motion<'_>, result: birrt::BiRrtResult) -> Option<Smoothed> {
     let raw_arc = motion.tip_arc_cumulative(&result.joint_path);
     let raw_length_m = raw_arc.last().copied().unwrap_or(0.0);
-    // A tree path (more than the two roots) means the Bi-RRT's first edge, the straight one
-    // between the roots, failed: the shortcut's first candidate is that same edge (the same
-    // IK chain, or the same joint segment where the chain ends on another branch). Over the
-    // bench's first 10 runs per paper world it failed every time, after 12–15 IK solutions.
-    let sc = simplify::shortcut(
-        motion,
-        &result.vertices,
-        &result.joint_path,
-        &result.vertex_path_index,
-        &raw_arc,
-        result.vertices.len() > 2,
-    )?;
-    let shortcut_length_m = sc.arc_m;
-    let (middle, smoothed_length_m) = simplify::smooth(motion, &sc)
-        .map(|spline| {
-            let len = motion.tip_arc(&spline);
-            (spline, len)
-        })
-        .filter(|(_, len)| *len <= shortcut_length_m)
-        .unwrap_or_else(|| (sc.joint_path.clone(), shortcut_length_m));
-    Some(Smoothed {
-        result,
-        raw_length_m,
-        shortcut_length_m,
-        middle,
-        smoothed_length_m,
-    })
+    let mut probes = match motion.space.kind {
+        SpaceKind::Task => SHORTCUT_PROBES,
+        SpaceKind::Joint => 0,
+    };
+    loop {
+        // A tree path (more than the two roots) means the Bi-RRT's first edge, the straight
+        // one between the roots, failed: the shortcut's first candidate is that same edge
+        // (the same IK chain, or the same joint segment where the chain ends on another
+        // branch). Over the bench's first 10 runs per paper world it failed every time, after
+        // 12–15 IK solutions.
+        let sc = simplify::shortcut(
+            motion,
+            &result.vertices,
+            &result.joint_path,
+            &result.vertex_path_index,
+            &raw_arc,
+            result.vertices.len() > 2,
+            probes,
+        )?;
+        let shortcut_length_m = sc.arc_m;
+        let spline = simplify::smooth(motion, &sc)
+            .map(|spline| {
+                let len = motion.tip_arc(&spline);
+                (spline, len)
+            })
+            .filter(|(_, len)| *len <= shortcut_length_m);
+        let (middle, smoothed_length_m) = match spline {
+            Some(s) => s,
+            None if motion.prove_polyline(&sc.joint_path) => (sc.joint_path, shortcut_length_m),
+            None if probes > 0 => {
+                probes = 0;
+                continue;
+            }
+            None => return None,
+        };
+        return Some(Smoothed {
+            result,
+            raw_length_m,
+            shortcut_length_m,
+            middle,
+            smoothed_length_m,
+        });
+    }
 }
 
 /// One Bi-RRT search between `start` and `goal` and its smoothing. The search proves tree
