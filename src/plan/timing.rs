@@ -264,25 +264,38 @@ impl Pair<'_> {
     /// always admissible). The admissible `y` form an interval `[0, ·]` (if `(y, x)` is
     /// admissible so is `(λy, λx)`, λ < 1). Usually its end is reached with `x = x_cap`, which
     /// [`Self::largest_prev_rate`] solves in closed form and a test just above confirms (to a
-    /// relative 1e-7); otherwise [`Self::peak_controllable`] gives it, taken 1e-9 below. On
+    /// relative 1e-7); else `y_cap` itself may be admissible with a smaller `x`; otherwise
+    /// [`Self::peak_controllable`] gives it, taken 1e-9 below. On
     /// paper-6d S1 (seed 1) that is 32 of 202 segments, 27 of which took a bisection of
     /// about 23 tests before. The bisection remains for a peak that rounding left
     /// inadmissible (none on the paper and climb worlds' plans).
     fn largest_controllable(&self, x_cap: f64, y_cap: f64) -> f64 {
         const REL: f64 = 1e-7;
         let ok = |y: f64| self.largest_rate(y, x_cap).is_some();
-        if ok(y_cap) {
-            return y_cap;
-        }
         let guess = self.largest_prev_rate(x_cap, y_cap);
         let mut lo = 0.0;
+        // The guess is admissible with x = x_cap for every joint (`largest_admissible` tested
+        // them); `largest_rate(y, x_cap)` tries x_cap first, so it succeeds exactly where x_cap
+        // is within its speed-ratio bounds, as computed there: no call is needed for that.
         if let Some(y) = guess
-            && ok(y)
+            && x_cap <= y * self.length_ratio * MAX_SPEED_RATIO
+            && x_cap >= y * self.length_ratio / MAX_SPEED_RATIO
         {
+            if y >= y_cap {
+                return y_cap;
+            }
             if !ok(y * (1.0 + REL)) {
-                return y;
+                // The end lies below y·(1 + REL): y unless it is y_cap itself.
+                return if y * (1.0 + REL) > y_cap && ok(y_cap) {
+                    y_cap
+                } else {
+                    y
+                };
             }
             lo = y * (1.0 + REL);
+        }
+        if ok(y_cap) {
+            return y_cap;
         }
         let y = self.peak_controllable(x_cap).min(y_cap) * (1.0 - 1e-9);
         if y >= lo && ok(y) {
