@@ -219,25 +219,32 @@ type Offset = (State, Vec<[f64; MAX_DOF]>, f64);
 /// safe; it only gives the search less of a head start (the paper's reason for eq. 5–7).
 const OFFSET_FRACTIONS: [f64; 4] = [1.0, 0.5, 0.25, 0.0];
 
-/// The retreat (end 0) and approach (end 1) of every collision-free branch at the two
-/// footholds, each planned when a branch pair first needs it (`None`: not yet planned).
+/// Every IK branch at the two footholds (end 0: initial, end 1: target), whether it is
+/// collision-free, and its retreat (end 0) or approach (end 1), each checked or planned when
+/// a branch pair first needs it (`None`: not yet).
 struct Offsets {
+    ends: [Vec<State>; 2],
+    free: [Vec<Option<bool>>; 2],
     segments: [Vec<Option<Option<Offset>>>; 2],
     offset: Isometry3<f64>,
 }
 
 impl Offsets {
-    /// Branch `i` of end `k`: its offset state and waypoints, or `None` if blocked.
-    fn get(
-        &mut self,
-        motion: &mut Motion<'_>,
-        free: &[Vec<State>; 2],
-        k: usize,
-        i: usize,
-    ) -> Option<&Offset> {
-        let offset = &self.offset;
+    /// Whether branch `i` of end `k` is collision-free (checked once).
+    fn is_free(&mut self, motion: &mut Motion<'_>, k: usize, i: usize) -> bool {
+        let q = self.ends[k][i].q;
+        *self.free[k][i].get_or_insert_with(|| motion.collision_free(&q[..motion.space.dof]))
+    }
+
+    /// Branch `i` of end `k`: its offset state and waypoints, or `None` if it collides or its
+    /// offset is blocked.
+    fn get(&mut self, motion: &mut Motion<'_>, k: usize, i: usize) -> Option<&Offset> {
+        if !self.is_free(motion, k, i) {
+            return None;
+        }
+        let (offset, end) = (&self.offset, &self.ends[k][i]);
         self.segments[k][i]
-            .get_or_insert_with(|| offset_segment(motion, &free[k][i], offset))
+            .get_or_insert_with(|| offset_segment(motion, end, offset))
             .as_ref()
     }
 
@@ -405,7 +412,15 @@ pub fn plan_step<R: Rng>(
     let offset = Isometry3::translation(opts.retreat_dx, 0.0, opts.retreat_dz);
 
     // Initial and goal configurations (eq. 4): the collision-free IK solutions at both ends.
-    let mut free: [Vec<State>; 2] = [Vec::new(), Vec::new()];
+    // Each end needs one found free before the search (else it is in collision); the others
+    // are checked when a branch pair first needs them (paper-6d: 12 checks a plan before, a
+    // 3.5 % of its instructions, most for branches never tried).
+    let mut offsets = Offsets {
+        ends: [Vec::new(), Vec::new()],
+        free: [Vec::new(), Vec::new()],
+        segments: [Vec::new(), Vec::new()],
+        offset,
+    };
     for (k, (frame, fh)) in [(p_frame, req.from), (q_frame, req.to)]
         .into_iter()
         .enumerate()
@@ -434,21 +449,20 @@ pub fn plan_step<R: Rng>(
                 foothold,
             });
         }
-        let mut last_colliding = None;
         for q in &sols {
-            if !motion.collision_free(q) {
-                last_colliding = Some(q);
-                continue;
-            }
-            free[k].push(State {
+            offsets.ends[k].push(State {
                 rot: frame.rotation,
                 p: frame.translation.vector,
                 ..motion.state_from_q(q)
             });
         }
-        if free[k].is_empty() {
+        offsets.free[k] = vec![None; sols.len()];
+        offsets.segments[k] = vec![None; sols.len()];
+        if !(0..sols.len()).any(|i| offsets.is_free(&mut motion, k, i)) {
             // What it hits is measured only for the error (a full clearance costs 8 % of a plan).
-            let last_hit = last_colliding.and_then(|q| motion.checker.clearance(robot, q).1);
+            let last_hit = sols
+                .last()
+                .and_then(|q| motion.checker.clearance(robot, q).1);
             let hit = hit_text(robot, world, &last_hit);
             return Err(PlanError::EndInCollision {
                 step: req.id.clone(),
@@ -474,8 +488,8 @@ pub fn plan_step<R: Rng>(
             .fold(f64::INFINITY, f64::min)
     };
     let mut pairs: Vec<(usize, usize, f64, f64)> = Vec::new();
-    for (i, s) in free[0].iter().enumerate() {
-        for (j, g) in free[1].iter().enumerate() {
+    for (i, s) in offsets.ends[0].iter().enumerate() {
+        for (j, g) in offsets.ends[1].iter().enumerate() {
             let d = (0..dof)
                 .map(|k| (s.q[k] - g.q[k]).abs())
                 .fold(0.0, f64::max);
@@ -484,10 +498,6 @@ pub fn plan_step<R: Rng>(
         }
     }
     pairs.sort_by(|a, b| a.2.total_cmp(&b.2).then(b.3.total_cmp(&a.3)));
-    let mut offsets = Offsets {
-        segments: [vec![None; free[0].len()], vec![None; free[1].len()]],
-        offset,
-    };
     let mut total = BiRrtStats::default();
     let mut failure = BiRrtFailure::NodeLimit;
     let mut found = None;
@@ -498,8 +508,8 @@ pub fn plan_step<R: Rng>(
     let mut retries = 0;
     for (i, j, _, _) in attempts {
         let (Some(start), Some(goal)) = (
-            offsets.get(&mut motion, &free, 0, *i).map(|o| o.0),
-            offsets.get(&mut motion, &free, 1, *j).map(|o| o.0),
+            offsets.get(&mut motion, 0, *i).map(|o| o.0),
+            offsets.get(&mut motion, 1, *j).map(|o| o.0),
         ) else {
             continue;
         };
