@@ -350,3 +350,40 @@ fn a_task_space_dead_end_falls_back_to_joint_space() {
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["pass"], true);
 }
+
+/// A target foothold where the swinging gripper would sit inside another pole, on every IK
+/// branch, is refused before any search, naming that end (the branches are checked lazily,
+/// but one free branch per end is found first).
+#[test]
+fn a_target_foothold_inside_another_pole_is_refused() {
+    let (mut w, r) = load("paper-5d");
+    let req = requests(&w)[0].clone();
+    let frame = w.footholds[req.to].frame;
+    let dir = nalgebra::Unit::new_normalize(frame.rotation * nalgebra::Vector3::y());
+    let centre = frame * nalgebra::Point3::new(0.0, 0.0, 0.05);
+    let mut intruder = w.poles[0].clone();
+    intruder.id = "intruder".into();
+    intruder.shape = trussclimb::world::PoleShape::Cylinder;
+    intruder.size = 0.04;
+    intruder.roll = 0.0;
+    intruder.length = 0.3;
+    intruder.p0 = centre - dir.into_inner() * 0.15;
+    intruder.dir = dir;
+    w.poles.push(intruder);
+    let e = plan_step(
+        &r,
+        &w,
+        &req,
+        &PlanOptions::default(),
+        &mut ChaCha8Rng::seed_from_u64(1),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            trussclimb::plan::PlanError::EndInCollision { end: "target", .. }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("intruder"), "{e}");
+}
