@@ -847,6 +847,37 @@ mod tests {
         }
     }
 
+    /// Random consecutive segments `e`, `d` (both signs, some joints at rest) and
+    /// acceleration limits, for 1–6 joints; `None` where a segment does not move.
+    fn random_motions(rng: &mut ChaCha8Rng) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+        let dof = rng.gen_range(1..7);
+        let mut motion = || {
+            (0..dof)
+                .map(|_| {
+                    if rng.gen_bool(0.1) {
+                        0.0
+                    } else {
+                        rng.gen_range(-0.02..0.02)
+                    }
+                })
+                .collect::<Vec<f64>>()
+        };
+        let (e, d) = (motion(), motion());
+        let amax: Vec<f64> = (0..dof).map(|_| rng.gen_range(0.2..5.0)).collect();
+        let moving = |v: &[f64]| v.iter().any(|x| *x != 0.0);
+        (moving(&e) && moving(&d)).then_some((e, d, amax))
+    }
+
+    fn pair_of<'a>(e: &'a [f64], d: &'a [f64], amax: &'a [f64]) -> Pair<'a> {
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        Pair {
+            e,
+            d,
+            amax,
+            length_ratio: norm(e) / norm(d),
+        }
+    }
+
     /// The closed-form peak of the controllable rates against bisection on `largest_rate`
     /// (itself tested against every candidate below), on random pairs as there.
     #[test]
@@ -854,30 +885,10 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(34);
         let (mut capped, mut peaked) = (0, 0);
         for case in 0..20_000 {
-            let dof = rng.gen_range(1..7);
-            let mut motion = || {
-                (0..dof)
-                    .map(|_| {
-                        if rng.gen_bool(0.1) {
-                            0.0
-                        } else {
-                            rng.gen_range(-0.02..0.02)
-                        }
-                    })
-                    .collect::<Vec<f64>>()
-            };
-            let (e, d) = (motion(), motion());
-            let amax: Vec<f64> = (0..dof).map(|_| rng.gen_range(0.2..5.0)).collect();
-            let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if norm(&e) == 0.0 || norm(&d) == 0.0 {
+            let Some((e, d, amax)) = random_motions(&mut rng) else {
                 continue;
-            }
-            let pair = Pair {
-                e: &e,
-                d: &d,
-                amax: &amax,
-                length_ratio: norm(&e) / norm(&d),
             };
+            let pair = pair_of(&e, &d, &amax);
             let x_cap = 10f64.powf(rng.gen_range(0.0..3.0));
             let y_cap = 10f64.powf(rng.gen_range(0.0..3.0));
             let bisected = pair.bisect_controllable(x_cap, y_cap, 0.0);
@@ -914,30 +925,11 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(33);
         let (mut at_cap, mut below_cap, mut none) = (0, 0, 0);
         for case in 0..20_000 {
-            let dof = rng.gen_range(1..7);
-            let mut motion = || {
-                (0..dof)
-                    .map(|_| {
-                        if rng.gen_bool(0.1) {
-                            0.0
-                        } else {
-                            rng.gen_range(-0.02..0.02)
-                        }
-                    })
-                    .collect::<Vec<f64>>()
-            };
-            let (e, d) = (motion(), motion());
-            let amax: Vec<f64> = (0..dof).map(|_| rng.gen_range(0.2..5.0)).collect();
-            let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if norm(&e) == 0.0 || norm(&d) == 0.0 {
+            let Some((e, d, amax)) = random_motions(&mut rng) else {
                 continue;
-            }
-            let pair = Pair {
-                e: &e,
-                d: &d,
-                amax: &amax,
-                length_ratio: norm(&e) / norm(&d),
             };
+            let pair = pair_of(&e, &d, &amax);
+            let dof = e.len();
             let y = 10f64.powf(rng.gen_range(0.0..3.0));
             let x_cap = 10f64.powf(rng.gen_range(0.0..3.0));
             let admissible = |x: f64| (0..dof).all(|j| pair.joint_admissible(j, y, x));
