@@ -239,8 +239,9 @@ impl Pair<'_> {
             g
         };
         let mut best = g2(lo).max(g2(hi));
+        // G ≤ x_cap/r: a crossing beyond the best so far by that bound alone is skipped.
         let mut consider = |r: f64| {
-            if r > lo && r < hi {
+            if r > lo && r < hi && (x_cap / r) * (x_cap / r) > best {
                 best = best.max(g2(r));
             }
         };
