@@ -201,12 +201,13 @@ impl Grower<'_, '_> {
         self.scratch.clear();
         // A tree edge is checked at its end and middle; the rest of its proof waits until a
         // path keeps it (module doc).
-        self.motion.edge_probes = u32::from(self.cfg.lazy_edges);
-        let edge = match exact {
-            Some(e) if reach => self.motion.edge_onto(&from, e, &mut self.scratch),
-            _ => self.motion.edge(&from, &goal, &mut self.scratch),
-        };
-        self.motion.edge_probes = 0;
+        let scratch = &mut self.scratch;
+        let edge = self
+            .motion
+            .with_edge_probes(u32::from(self.cfg.lazy_edges), |m| match exact {
+                Some(e) if reach => m.edge_onto(&from, e, scratch),
+                _ => m.edge(&from, &goal, scratch),
+            });
         let Some(st) = edge else {
             return Extend::Trapped;
         };

@@ -100,9 +100,11 @@ pub struct Motion<'a> {
     clear_b: Vec<f64>,
     clear_end: Vec<f64>,
     allow: Vec<f64>,
-    /// Scratch of `reach`, and each entry's motion along each polyline segment.
+    /// Scratch of `reach`, each entry's motion along each polyline segment, and each
+    /// segment's sweep (`end_and_probes_free`).
     left: Vec<f64>,
     seg_motion: Vec<f64>,
+    seg_sweep: Vec<f64>,
     /// `Checker::motion_bound` at the walk's last checked position for the rest of its
     /// segment: over a fraction Δ of it, entry k moves at most `Δ·v + Δ²·w/2` with
     /// `(v, w) = near[k]`, computed only where the static bound does not suffice (NaN until).
@@ -120,8 +122,8 @@ pub struct Motion<'a> {
     /// and, where it sweeps farther than `cfg.sweep`, at the 2^d − 1 points that cut its
     /// sweep into equal parts (middle first), and is not recorded as proven: the Bi-RRT's tree
     /// edges (d = 1, see `birrt`) and the shortcut's candidates (`simplify::shortcut`).
-    /// [`Self::prove_polyline`] completes a proof.
-    pub edge_probes: u32,
+    /// [`Self::prove_polyline`] completes a proof. Set by [`Self::with_edge_probes`].
+    edge_probes: u32,
 }
 
 /// A joint segment by the bits of its endpoints, the smaller end first.
@@ -235,6 +237,7 @@ impl<'a> Motion<'a> {
             allow: Vec::new(),
             left: Vec::new(),
             seg_motion: Vec::new(),
+            seg_sweep: Vec::new(),
             near: Vec::new(),
             proven: HashSet::default(),
             clearance_cache: ClearanceCache::default(),
@@ -778,29 +781,41 @@ impl<'a> Motion<'a> {
         if n < 2 {
             return true;
         }
-        let seg_sweep: Vec<f64> = (1..n)
-            .map(|i| self.sweep_bound(&self.waypoints[i - 1], &self.waypoints[i]))
-            .collect();
-        let total: f64 = seg_sweep.iter().sum();
         let last = self.waypoints[n - 1];
         self.failed_segment = n - 2;
         if !self.refill_end_clearances(&last, CLEARANCE_CAP) {
             return false;
         }
         std::mem::swap(&mut self.clear_end, &mut self.clear_b);
+        let mut seg_sweep = std::mem::take(&mut self.seg_sweep);
+        seg_sweep.clear();
+        seg_sweep
+            .extend((1..n).map(|i| self.sweep_bound(&self.waypoints[i - 1], &self.waypoints[i])));
+        let total: f64 = seg_sweep.iter().sum();
+        let mut free = true;
         if total > self.cfg.sweep {
-            for level in 1..=depth {
+            'probes: for level in 1..=depth {
                 let parts = 1u32 << level;
                 for k in (1..parts).step_by(2) {
                     let p = self.point_at(&seg_sweep, total * k as f64 / parts as f64);
                     self.failed_segment = p.0;
                     if !self.collision_free(&self.point_on(p)[..self.space.dof]) {
-                        return false;
+                        free = false;
+                        break 'probes;
                     }
                 }
             }
         }
-        true
+        self.seg_sweep = seg_sweep;
+        free
+    }
+
+    /// `f` with edges checked by `probes` (see [`Self::edge_probes`]), proven again after.
+    pub fn with_edge_probes<T>(&mut self, probes: u32, f: impl FnOnce(&mut Self) -> T) -> T {
+        self.edge_probes = probes;
+        let out = f(self);
+        self.edge_probes = 0;
+        out
     }
 
     /// [`Self::reach`] with every entry allowed c_A + m + boldness·(c_A − m) of motion

@@ -28,8 +28,8 @@ pub struct Shortcut {
 /// falls back to a joint segment can be short between its ends yet swing the gripper
 /// metres). Where no shortcut exists, the tree edge (`joint_path` between the two vertices,
 /// found by `vertex_path_index`) is kept as it is, proven free first where the search left it
-/// unproven (`Motion::edge_probes`); `None` when such an edge collides. With `probes` > 0
-/// the candidates are only probed (`Motion::edge_probes`), not proven: the caller proves the
+/// unproven (`Motion::with_edge_probes`); `None` when such an edge collides. With `probes` > 0
+/// the candidates are only probed (`Motion::with_edge_probes`), not proven: the caller proves the
 /// polyline where it keeps it. `arc` is `motion.tip_arc_cumulative(joint_path)`.
 /// `ends_refuted`: the straight edge from the first to the last vertex is known to fail, so it
 /// is not tried again.
@@ -66,9 +66,7 @@ pub fn shortcut(
             }
             buf.clear();
             buf.push(vertices[i].q);
-            motion.edge_probes = probes;
-            let reached = motion.edge(&vertices[i], &t, &mut buf);
-            motion.edge_probes = 0;
+            let reached = motion.with_edge_probes(probes, |m| m.edge(&vertices[i], &t, &mut buf));
             if let Some(st) = reached
                 && same_q(&st.q, &vertices[j].q, motion.space.dof)
             {

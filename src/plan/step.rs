@@ -287,7 +287,7 @@ struct Smoothed {
 }
 
 /// The shortcut's candidates in task space are probed at the 2^3 − 1 points that cut their
-/// sweep into eighths (`Motion::edge_probes`), not proven: the spline, proven itself,
+/// sweep into eighths (`Motion::with_edge_probes`), not proven: the spline, proven itself,
 /// replaced the shortcut polyline in 36 (6D) and 23 (5D) of 50 plans per paper world (steps
 /// in turn, seeds 1–50), and where it did not, a probed edge the polyline kept collided in 1
 /// plan of 50 for either robot (the shortcut is then made again, proven). Callgrind over the
@@ -347,10 +347,11 @@ fn smooth_path(motion: &mut Motion<'_>, result: birrt::BiRrtResult) -> Option<Sm
     }
 }
 
-/// One Bi-RRT search between `start` and `goal` and its smoothing. The search proves tree
-/// edges lazily (`BiRrtConfig::lazy_edges`); where the path keeps one that then collides, the
-/// pair is searched again with every tree edge proven as it is added. Each search's counters
-/// are added to `total`, and the smoothing's time to `smoothing_time_s`.
+/// One Bi-RRT search between `start` and `goal` (given what is left before `deadline`) and
+/// its smoothing. The search proves tree edges lazily (`BiRrtConfig::lazy_edges`); where the
+/// path keeps one that then collides, the pair is searched again with every tree edge proven
+/// as it is added. Each search's counters are added to `total`, and the smoothing's time to
+/// `smoothing_time_s`.
 #[allow(clippy::too_many_arguments)]
 fn search<R: Rng>(
     motion: &mut Motion<'_>,
@@ -364,6 +365,7 @@ fn search<R: Rng>(
 ) -> Result<Smoothed, BiRrtFailure> {
     let mut cfg = *cfg;
     loop {
+        cfg.time_limit = deadline.saturating_duration_since(Instant::now());
         let searched = birrt::plan(motion, start, goal, &cfg, rng);
         let stats = match &searched {
             Ok(r) => r.stats,
@@ -379,10 +381,7 @@ fn search<R: Rng>(
         *smoothing_time_s += t_smooth.elapsed().as_secs_f64();
         match smoothed {
             Some(s) => return Ok(s),
-            None if cfg.lazy_edges => {
-                cfg.lazy_edges = false;
-                cfg.time_limit = deadline.saturating_duration_since(Instant::now());
-            }
+            None if cfg.lazy_edges => cfg.lazy_edges = false,
             None => {
                 debug_assert!(false, "a proven tree edge failed its proof");
                 return Err(BiRrtFailure::NodeLimit);
@@ -413,7 +412,7 @@ pub fn plan_step<R: Rng>(
 
     // Initial and goal configurations (eq. 4): the collision-free IK solutions at both ends.
     // Each end needs one found free before the search (else it is in collision); the others
-    // are checked when a branch pair first needs them (paper-6d: 12 checks a plan before, a
+    // are checked when a branch pair first needs them (paper-6d: 12 checks a plan before,
     // 3.5 % of its instructions, most for branches never tried).
     let mut offsets = Offsets {
         ends: [Vec::new(), Vec::new()],
@@ -518,12 +517,11 @@ pub fn plan_step<R: Rng>(
         // world (steps in turn, seeds 1–50) kept a lazily accepted edge that then collided,
         // and each such plan searches again (task space: 1 of 50 for 5D, 5 for 6D).
         cfg.lazy_edges &= motion.space.kind == SpaceKind::Task;
-        cfg.time_limit = opts.rrt.time_limit.saturating_sub(t_start.elapsed());
-        if cfg.time_limit.is_zero() {
+        let deadline = t_start + opts.rrt.time_limit;
+        if Instant::now() >= deadline {
             failure = BiRrtFailure::TimeLimit;
             break;
         }
-        let deadline = t_start + opts.rrt.time_limit;
         let searched = search(
             &mut motion,
             start,
