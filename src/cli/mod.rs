@@ -215,6 +215,9 @@ pub fn load(world: &Option<String>) -> Result<(World, Robot)> {
         RobotSource::Builtin(name) => Robot::builtin(name)?,
         RobotSource::File(p) => Robot::from_urdf_file(p)?,
     };
+    // Once per robot, as part of loading it, not inside the first plan's time (12 ms for
+    // Climbot-6D).
+    trussclimb::collision::structural::prove_self_pairs(&robot);
     Ok((w, robot))
 }
 

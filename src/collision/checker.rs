@@ -11,6 +11,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::segment::segment_distance_squared;
 use super::sphere_clip::clip_segment_to_sphere;
+use super::structural::proven_self_clearance;
 use crate::robot::capsule::Capsule;
 use crate::robot::{JointScrew, MAX_DOF, Robot};
 use crate::world::{Gripper, World};
@@ -267,7 +268,13 @@ impl Checker {
                     capsules[link_spheres[a].start].group,
                     capsules[link_spheres[b].start].group,
                 );
-                if !robot.groups_adjacent(ga, gb) {
+                // A pair proven clear of the margin in every configuration within the
+                // limits is never in collision (`structural`); left out, it no longer bounds
+                // the motion validator's strides.
+                let (la, lb) = (link_spheres[a].link, link_spheres[b].link);
+                if !robot.groups_adjacent(ga, gb)
+                    && proven_self_clearance(robot, la, lb) <= margin + CULL_SLACK
+                {
                     self_link_pairs.push((a as u16, b as u16));
                 }
             }

@@ -4,6 +4,7 @@ pub mod checker;
 pub mod coherent;
 pub mod segment;
 pub mod sphere_clip;
+pub mod structural;
 
 pub use checker::{Checker, DEFAULT_MARGIN, Hit};
 pub use coherent::{CoherentChecker, DEFAULT_HEADROOM};

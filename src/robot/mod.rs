@@ -8,6 +8,7 @@ mod ik;
 mod tree;
 
 use std::path::Path;
+use std::sync::OnceLock;
 
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 
@@ -102,6 +103,8 @@ pub struct Robot {
     /// Pairs of rigid groups joined directly by a joint (never checked against each other).
     adjacent_groups: Vec<(usize, usize)>,
     ik: ik::IkModel,
+    /// `collision::structural`'s proven self clearances, computed on first use.
+    self_clearances: OnceLock<Vec<f64>>,
 }
 
 fn gi(g: Gripper) -> usize {
@@ -293,6 +296,7 @@ impl Robot {
             trees,
             adjacent_groups,
             ik,
+            self_clearances: OnceLock::new(),
         })
     }
 
@@ -309,6 +313,11 @@ impl Robot {
     /// The grasp link of a gripper.
     pub fn grasp_link(&self, g: Gripper) -> usize {
         self.grasp_links[gi(g)]
+    }
+
+    /// The cache of `collision::structural::proven_self_clearance`.
+    pub(crate) fn self_clearances(&self) -> &OnceLock<Vec<f64>> {
+        &self.self_clearances
     }
 
     /// Whether two rigid groups are joined directly by a joint (or are the same group).
