@@ -38,6 +38,26 @@ fn culled(dist2: f64, radii: f64, best: f64) -> bool {
     r <= 0.0 || dist2 >= r * r
 }
 
+/// A sphere containing `caps` (radii included): the centre of their segment ends' box.
+fn bounding_sphere(caps: &[Capsule]) -> (Point3<f64>, f64) {
+    let Some(first) = caps.first() else {
+        return (Point3::origin(), 0.0);
+    };
+    let (mut lo, mut hi) = (first.a.coords, first.a.coords);
+    for c in caps {
+        for p in [c.a.coords, c.b.coords] {
+            lo = lo.inf(&p);
+            hi = hi.sup(&p);
+        }
+    }
+    let centre = Point3::from((lo + hi) / 2.0);
+    let radius = caps
+        .iter()
+        .map(|c| (c.a - centre).norm().max((c.b - centre).norm()) + c.radius)
+        .fold(0.0, f64::max);
+    (centre, radius)
+}
+
 /// A pole segment prepared for the hot loop (origin, direction, 1/|b − a|², radius).
 #[derive(Clone, Copy, Debug)]
 struct PoleData {
@@ -191,6 +211,11 @@ pub struct Checker {
     motion_dq: [f64; MAX_DOF],
     motion_dof: usize,
     motion_centres: Vec<Point3<f64>>,
+    /// The swinging gripper's capsules in its grasp frame (rigid), and a sphere around them
+    /// (centre in that frame, radius): [`Self::swing_gripper_free`].
+    swing_caps: Vec<Capsule>,
+    swing_cap_spheres: Vec<(Point3<f64>, f64)>,
+    swing_sphere: (Point3<f64>, f64),
     /// `capsules` in the base frame; a link's are placed only when a bound needs them.
     world_caps: Vec<PlacedCapsule>,
     /// Per link sphere: whether its `world_caps` are placed for the current configuration.
@@ -303,14 +328,16 @@ impl Checker {
         let swing_group = robot.links[swing].group;
         let zero = vec![0.0; robot.dof()];
         let poses = robot.link_poses(base.other(), &zero);
-        let extent = capsules
+        let swing_caps: Vec<Capsule> = capsules
             .iter()
             .filter(|c| c.group == swing_group)
-            .map(|c| {
-                let w = c.local.transformed(&poses[c.link]);
-                w.a.coords.norm().max(w.b.coords.norm()) + w.radius
-            })
+            .map(|c| c.local.transformed(&poses[c.link]))
+            .collect();
+        let extent = swing_caps
+            .iter()
+            .map(|w| w.a.coords.norm().max(w.b.coords.norm()) + w.radius)
             .fold(0.0, f64::max);
+        let swing_sphere = bounding_sphere(&swing_caps);
         let centre = robot.reach_centre();
         let max_pole_radius = world
             .poles
@@ -361,6 +388,17 @@ impl Checker {
             })
             .collect();
         Checker {
+            swing_cap_spheres: swing_caps
+                .iter()
+                .map(|c| {
+                    (
+                        nalgebra::center(&c.a, &c.b),
+                        (c.b - c.a).norm() / 2.0 + c.radius,
+                    )
+                })
+                .collect(),
+            swing_caps,
+            swing_sphere,
             posed: None,
             pair_chains,
             chains,
@@ -638,6 +676,35 @@ impl Checker {
             self.clear[n + i] = best;
         }
         Some(&self.clear)
+    }
+
+    /// Whether the swinging gripper alone, with its grasp frame at `grasp` (base frame), is
+    /// clear of every pole by the margin: the same pairs and distances as a full check of a
+    /// configuration with that grasp pose, without its inverse kinematics, forward
+    /// kinematics or the rest of the robot. `false` means any such configuration collides.
+    pub fn swing_gripper_free(&self, grasp: &Isometry3<f64>) -> bool {
+        let (centre, radius) = self.swing_sphere;
+        let c = grasp * centre;
+        for p in &self.pole_data {
+            if culled(p.distance_squared(&c), radius + p.radius, self.margin) {
+                continue;
+            }
+            for (cap, (mid, bound)) in self.swing_caps.iter().zip(&self.swing_cap_spheres) {
+                if culled(
+                    p.distance_squared(&(grasp * mid)),
+                    bound + p.radius,
+                    self.margin,
+                ) {
+                    continue;
+                }
+                let (a, b) = (grasp * cap.a, grasp * cap.b);
+                let d = segment_distance_squared(&a, &b, &p.a, &p.b).sqrt() - cap.radius - p.radius;
+                if d < self.margin {
+                    return false;
+                }
+            }
+        }
+        true
     }
 
     /// Smallest clearance (distance minus radii, margin not subtracted) over every checked
@@ -958,6 +1025,53 @@ mod tests {
                     }
                 }
                 assert!(free > 0, "{world} {}: no free configuration", s.id);
+            }
+        }
+    }
+
+    /// The swinging gripper's check at a configuration's grasp pose is exactly its capsules'
+    /// pole clearance against the margin, computed exhaustively; where it fails, the whole
+    /// configuration is in collision.
+    #[test]
+    fn swing_gripper_check_agrees_with_its_exhaustive_pole_clearance() {
+        for (world, robot) in [("paper-5d", "climbot5d"), ("paper-6d", "climbot6d")] {
+            let w = World::load(world).unwrap();
+            let r = Robot::builtin(robot).unwrap();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+            for s in &w.steps {
+                let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
+                let swing_group = r.links[r.grasp_link(s.base_gripper.other())].group;
+                let (mut hits, n) = (0, 3000);
+                for _ in 0..n {
+                    let q: Vec<f64> = r
+                        .joints
+                        .iter()
+                        .map(|j| rng.gen_range(j.lower..j.upper))
+                        .collect();
+                    let poses = r.link_poses(s.base_gripper, &q);
+                    let mut exhaustive = f64::INFINITY;
+                    for lc in c.capsules.iter().filter(|lc| lc.group == swing_group) {
+                        let x = lc.local.transformed(&poses[lc.link]);
+                        for p in &c.poles {
+                            let d = segment_distance_squared(&x.a, &x.b, &p.a, &p.b).sqrt()
+                                - x.radius
+                                - p.radius;
+                            exhaustive = exhaustive.min(d);
+                        }
+                    }
+                    let free = c.swing_gripper_free(&r.swing_pose(s.base_gripper, &q));
+                    assert_eq!(
+                        free,
+                        exhaustive >= DEFAULT_MARGIN,
+                        "{world} {}: {q:?}",
+                        s.id
+                    );
+                    if !free {
+                        hits += 1;
+                        assert!(c.in_collision(&r, &q), "{world} {}: {q:?}", s.id);
+                    }
+                }
+                assert!(hits > 0 && hits < n, "{world} {}: {hits}/{n}", s.id);
             }
         }
     }

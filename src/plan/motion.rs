@@ -126,6 +126,31 @@ pub struct Motion<'a> {
     edge_probes: u32,
 }
 
+/// Whether `f` holds at every index `1..k` (k − 1 of them), tried level by level of the
+/// halving of [0, k] (the middle, then the quarters…: each index is the middle of one
+/// interval), stopping at the first where it does not.
+fn halving_order_all(k: usize, mut f: impl FnMut(usize) -> bool) -> bool {
+    let mut level = 0;
+    while (1usize << level) < k {
+        for m in 0..1usize << level {
+            let (mut lo, mut hi) = (0, k);
+            for b in (0..level).rev() {
+                let mid = (lo + hi) / 2;
+                if (m >> b) & 1 == 1 {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+            }
+            if hi - lo >= 2 && !f((lo + hi) / 2) {
+                return false;
+            }
+        }
+        level += 1;
+    }
+    true
+}
+
 /// A joint segment by the bits of its endpoints, the smaller end first.
 type SegmentKey = [u64; 2 * MAX_DOF];
 
@@ -414,6 +439,10 @@ impl<'a> Motion<'a> {
         // the line is solved only to a free end. It ends on that same solution in all but 1
         // of 927 edges measured; where it does not, the edge is the straight joint segment
         // to it, as where the chain breaks.
+        if !self.line_gripper_free(from, to) {
+            self.stats.edges_colliding += 1;
+            return None;
+        }
         let end = self.task_end(to, from)?;
         if !self.refill_end_clearances(&end.q, CLEARANCE_CAP) {
             self.stats.edges_colliding += 1;
@@ -523,8 +552,28 @@ impl<'a> Motion<'a> {
     /// The IK-continuous joint waypoints of the task-space edge `from → to` into `waypoints`
     /// (from `from.q`), interpolated `task_step` / `angle_step` apart, and the state reached;
     /// `None` if IK fails or jumps (no check).
-    fn task_waypoints(&mut self, from: &State, to: &Target, end: Option<&State>) -> Option<State> {
-        let k = match to {
+    /// Whether the swinging gripper alone clears every pole at each waypoint pose of the
+    /// straight task-space edge `from → to` (`task_pieces` of them, the end first, then in
+    /// bisection order): a pose where it does not is a colliding waypoint of that edge,
+    /// found without its inverse kinematics. Every shortcut candidate that collided in the
+    /// bench's first 10 plans per paper world was stopped by the swinging gripper against a
+    /// pole (68 of 68, at the probe that failed), after the whole IK chain along its line
+    /// had been solved. Where the chain would have broken and fallen back to a joint
+    /// segment, the edge is now refused instead (a valid verdict: the line is blocked).
+    fn line_gripper_free(&self, from: &State, to: &Target) -> bool {
+        let k = self.task_pieces(from, to);
+        let free_at = |i: usize| {
+            let t = self.space.interpolate(from, to, i as f64 / k as f64);
+            self.target_pose(&t, from)
+                .is_none_or(|pose| self.checker.swing_gripper_free(&pose))
+        };
+        free_at(k) && halving_order_all(k, free_at)
+    }
+
+    /// How many pieces the IK chain of a task-space edge is solved in (before bisections):
+    /// at most `task_step` and `angle_step` apart.
+    fn task_pieces(&self, from: &State, to: &Target) -> usize {
+        match to {
             Target::Joints(_) => unreachable!("a joint target is a joint segment"),
             Target::Pose { p, n, rot } => {
                 let dp = (from.p - p).norm();
@@ -539,7 +588,11 @@ impl<'a> Motion<'a> {
                     .ceil()
                     .max(1.0) as usize
             }
-        };
+        }
+    }
+
+    fn task_waypoints(&mut self, from: &State, to: &Target, end: Option<&State>) -> Option<State> {
+        let k = self.task_pieces(from, to);
         self.waypoints.clear();
         self.waypoints.push(from.q);
         let mut prev = *from;
@@ -1120,6 +1173,29 @@ mod tests {
         };
         let (s, g) = (free_ik(req.from), free_ik(req.to));
         (motion, s, g)
+    }
+
+    /// The halving order visits every interior index once, the middle first.
+    #[test]
+    fn halving_order_visits_every_interior_index_once() {
+        for k in 0..300 {
+            let mut seen = Vec::new();
+            assert!(halving_order_all(k, |i| {
+                seen.push(i);
+                true
+            }));
+            if k >= 2 {
+                assert_eq!(seen[0], k / 2);
+            }
+            seen.sort_unstable();
+            assert_eq!(seen, (1..k.max(1)).collect::<Vec<_>>(), "k = {k}");
+        }
+        let mut calls = 0;
+        assert!(!halving_order_all(9, |i| {
+            calls += 1;
+            i != 4
+        }));
+        assert_eq!(calls, 1);
     }
 
     #[test]
