@@ -768,17 +768,39 @@ impl Checker {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A random configuration within the limits.
+    fn random_q(r: &Robot, rng: &mut impl Rng) -> Vec<f64> {
+        r.joints
+            .iter()
+            .map(|j| rng.gen_range(j.lower..j.upper))
+            .collect()
+    }
 
     /// A random configuration within the limits and a straight step from it of up to 0.3 rad
     /// a joint.
     fn random_segment(r: &Robot, rng: &mut impl Rng) -> (Vec<f64>, Vec<f64>) {
-        let qa = r
-            .joints
-            .iter()
-            .map(|j| rng.gen_range(j.lower..j.upper))
-            .collect();
+        let qa = random_q(r, rng);
         let dq = (0..r.dof()).map(|_| rng.gen_range(-0.3..0.3)).collect();
         (qa, dq)
+    }
+
+    /// Calls `f` for every step of both paper worlds with the world's name, its robot, the
+    /// world, the step, a checker for it and a generator seeded with `seed` once per world.
+    fn for_each_paper_step(
+        seed: u64,
+        mut f: impl FnMut(&str, &Robot, &World, &crate::world::Step, &mut Checker, &mut ChaCha8Rng),
+    ) {
+        for (world, robot) in [("paper-5d", "climbot5d"), ("paper-6d", "climbot6d")] {
+            let w = World::load(world).unwrap();
+            let r = Robot::builtin(robot).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            for s in &w.steps {
+                let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
+                f(world, &r, &w, s, &mut c, &mut rng);
+            }
+        }
     }
 
     /// `motion_bound` bounds the motion: along a straight joint segment from random
@@ -966,67 +988,58 @@ mod tests {
     /// random configurations and on short random walks from them.
     #[test]
     fn culled_clearances_equal_exhaustive_row_minima_bit_for_bit() {
-        for (world, robot) in [("paper-5d", "climbot5d"), ("paper-6d", "climbot6d")] {
-            let w = World::load(world).unwrap();
-            let r = Robot::builtin(robot).unwrap();
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-            for s in &w.steps {
-                let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
-                let mut free = 0;
-                let mut q: Vec<f64> = Vec::new();
-                for k in 0..2000 {
-                    // Random configurations, each followed by a short random walk (small
-                    // moves exercise the bounds kept from earlier checks).
-                    q = if k % 4 == 0 {
-                        r.joints
-                            .iter()
-                            .map(|j| rng.gen_range(j.lower..j.upper))
-                            .collect()
-                    } else {
-                        q.iter().map(|v| v + rng.gen_range(-0.02..0.02)).collect()
-                    };
-                    c.clearance(&r, &q); // places every capsule
-                    let pair = |x: &PlacedCapsule, y: &Point3<f64>, z: &Point3<f64>, ry: f64| {
-                        segment_distance_squared(&x.a, &x.b, y, z).sqrt() - x.radius - ry
-                    };
-                    let mut rows = Vec::new();
-                    for ls in &c.link_spheres {
-                        let caps = &c.world_caps[ls.start..ls.end];
-                        let skip = ls.skip_pole;
-                        let row = (c.poles.iter().enumerate())
-                            .filter(|(i, _)| *i != skip)
-                            .flat_map(|(_, p)| caps.iter().map(|x| pair(x, &p.a, &p.b, p.radius)))
-                            .fold(f64::INFINITY, f64::min);
-                        rows.push(row);
-                    }
-                    for &(a, b) in &c.self_link_pairs {
-                        let (sa, sb) = (c.link_spheres[a as usize], c.link_spheres[b as usize]);
-                        let row = c.world_caps[sa.start..sa.end]
-                            .iter()
-                            .flat_map(|x| {
-                                c.world_caps[sb.start..sb.end]
-                                    .iter()
-                                    .map(|y| pair(x, &y.a, &y.b, y.radius))
-                            })
-                            .fold(f64::INFINITY, f64::min);
-                        rows.push(row);
-                    }
-                    let colliding = rows.iter().any(|v| *v < DEFAULT_MARGIN);
-                    free += usize::from(!colliding);
-                    for cap in [DEFAULT_MARGIN, 0.02, 0.05, 0.25, f64::INFINITY] {
-                        let expected: Vec<f64> = rows.iter().map(|v| v.min(cap)).collect();
-                        match c.clearances(&r, &q, cap) {
-                            None => assert!(colliding, "{world} {}: q = {q:?}", s.id),
-                            Some(got) => {
-                                assert!(!colliding, "{world} {}: q = {q:?}", s.id);
-                                assert_eq!(got, &expected[..], "{world} {} cap {cap}", s.id);
-                            }
+        for_each_paper_step(5, |world, r, _, s, c, rng| {
+            let mut free = 0;
+            let mut q: Vec<f64> = Vec::new();
+            for k in 0..2000 {
+                // Random configurations, each followed by a short random walk (small
+                // moves exercise the bounds kept from earlier checks).
+                q = if k % 4 == 0 {
+                    random_q(r, rng)
+                } else {
+                    q.iter().map(|v| v + rng.gen_range(-0.02..0.02)).collect()
+                };
+                c.clearance(r, &q); // places every capsule
+                let pair = |x: &PlacedCapsule, y: &Point3<f64>, z: &Point3<f64>, ry: f64| {
+                    segment_distance_squared(&x.a, &x.b, y, z).sqrt() - x.radius - ry
+                };
+                let mut rows = Vec::new();
+                for ls in &c.link_spheres {
+                    let caps = &c.world_caps[ls.start..ls.end];
+                    let skip = ls.skip_pole;
+                    let row = (c.poles.iter().enumerate())
+                        .filter(|(i, _)| *i != skip)
+                        .flat_map(|(_, p)| caps.iter().map(|x| pair(x, &p.a, &p.b, p.radius)))
+                        .fold(f64::INFINITY, f64::min);
+                    rows.push(row);
+                }
+                for &(a, b) in &c.self_link_pairs {
+                    let (sa, sb) = (c.link_spheres[a as usize], c.link_spheres[b as usize]);
+                    let row = c.world_caps[sa.start..sa.end]
+                        .iter()
+                        .flat_map(|x| {
+                            c.world_caps[sb.start..sb.end]
+                                .iter()
+                                .map(|y| pair(x, &y.a, &y.b, y.radius))
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    rows.push(row);
+                }
+                let colliding = rows.iter().any(|v| *v < DEFAULT_MARGIN);
+                free += usize::from(!colliding);
+                for cap in [DEFAULT_MARGIN, 0.02, 0.05, 0.25, f64::INFINITY] {
+                    let expected: Vec<f64> = rows.iter().map(|v| v.min(cap)).collect();
+                    match c.clearances(r, &q, cap) {
+                        None => assert!(colliding, "{world} {}: q = {q:?}", s.id),
+                        Some(got) => {
+                            assert!(!colliding, "{world} {}: q = {q:?}", s.id);
+                            assert_eq!(got, &expected[..], "{world} {} cap {cap}", s.id);
                         }
                     }
                 }
-                assert!(free > 0, "{world} {}: no free configuration", s.id);
             }
-        }
+            assert!(free > 0, "{world} {}: no free configuration", s.id);
+        });
     }
 
     /// The swinging gripper's check at a configuration's grasp pose is exactly its capsules'
@@ -1034,80 +1047,60 @@ mod tests {
     /// configuration is in collision.
     #[test]
     fn swing_gripper_check_agrees_with_its_exhaustive_pole_clearance() {
-        for (world, robot) in [("paper-5d", "climbot5d"), ("paper-6d", "climbot6d")] {
-            let w = World::load(world).unwrap();
-            let r = Robot::builtin(robot).unwrap();
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-            for s in &w.steps {
-                let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
-                let swing_group = r.links[r.grasp_link(s.base_gripper.other())].group;
-                let (mut hits, n) = (0, 3000);
-                for _ in 0..n {
-                    let q: Vec<f64> = r
-                        .joints
-                        .iter()
-                        .map(|j| rng.gen_range(j.lower..j.upper))
-                        .collect();
-                    let poses = r.link_poses(s.base_gripper, &q);
-                    let mut exhaustive = f64::INFINITY;
-                    for lc in c.capsules.iter().filter(|lc| lc.group == swing_group) {
-                        let x = lc.local.transformed(&poses[lc.link]);
-                        for p in &c.poles {
-                            let d = segment_distance_squared(&x.a, &x.b, &p.a, &p.b).sqrt()
-                                - x.radius
-                                - p.radius;
-                            exhaustive = exhaustive.min(d);
-                        }
-                    }
-                    let free = c.swing_gripper_free(&r.swing_pose(s.base_gripper, &q));
-                    assert_eq!(
-                        free,
-                        exhaustive >= DEFAULT_MARGIN,
-                        "{world} {}: {q:?}",
-                        s.id
-                    );
-                    if !free {
-                        hits += 1;
-                        assert!(c.in_collision(&r, &q), "{world} {}: {q:?}", s.id);
+        for_each_paper_step(5, |world, r, _, s, c, rng| {
+            let swing_group = r.links[r.grasp_link(s.base_gripper.other())].group;
+            let (mut hits, n) = (0, 3000);
+            for _ in 0..n {
+                let q = random_q(r, rng);
+                let poses = r.link_poses(s.base_gripper, &q);
+                let mut exhaustive = f64::INFINITY;
+                for lc in c.capsules.iter().filter(|lc| lc.group == swing_group) {
+                    let x = lc.local.transformed(&poses[lc.link]);
+                    for p in &c.poles {
+                        let d = segment_distance_squared(&x.a, &x.b, &p.a, &p.b).sqrt()
+                            - x.radius
+                            - p.radius;
+                        exhaustive = exhaustive.min(d);
                     }
                 }
-                assert!(hits > 0 && hits < n, "{world} {}: {hits}/{n}", s.id);
+                let free = c.swing_gripper_free(&r.swing_pose(s.base_gripper, &q));
+                assert_eq!(
+                    free,
+                    exhaustive >= DEFAULT_MARGIN,
+                    "{world} {}: {q:?}",
+                    s.id
+                );
+                if !free {
+                    hits += 1;
+                    assert!(c.in_collision(r, &q), "{world} {}: {q:?}", s.id);
+                }
             }
-        }
+            assert!(hits > 0 && hits < n, "{world} {}: {hits}/{n}", s.id);
+        });
     }
 
     /// The early-exit, sphere-culled check agrees with the exhaustive clearance over all pairs.
     #[test]
     fn culled_check_agrees_with_exhaustive_clearance_on_random_configurations() {
-        for (world, robot) in [("paper-5d", "climbot5d"), ("paper-6d", "climbot6d")] {
-            let w = World::load(world).unwrap();
-            let r = Robot::builtin(robot).unwrap();
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-            for s in &w.steps {
-                let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
-                let (mut hits, n) = (0, 3000);
-                for _ in 0..n {
-                    let q: Vec<f64> = r
-                        .joints
-                        .iter()
-                        .map(|j| rng.gen_range(j.lower..j.upper))
-                        .collect();
-                    let fast = c.in_collision(&r, &q);
-                    let (clear, _) = c.clearance(&r, &q);
-                    assert_eq!(
-                        fast,
-                        clear < DEFAULT_MARGIN,
-                        "{world} {}: q = {q:?}, clearance {clear}",
-                        s.id
-                    );
-                    hits += usize::from(fast);
-                }
-                assert!(
-                    hits > 0 && hits < n,
-                    "{world} {}: {hits}/{n} in collision",
+        for_each_paper_step(3, |world, r, _, s, c, rng| {
+            let (mut hits, n) = (0, 3000);
+            for _ in 0..n {
+                let q = random_q(r, rng);
+                let fast = c.in_collision(r, &q);
+                let (clear, _) = c.clearance(r, &q);
+                assert_eq!(
+                    fast,
+                    clear < DEFAULT_MARGIN,
+                    "{world} {}: q = {q:?}, clearance {clear}",
                     s.id
                 );
+                hits += usize::from(fast);
             }
-        }
+            assert!(
+                hits > 0 && hits < n,
+                "{world} {}: {hits}/{n} in collision",
+                s.id
+            );
+        });
     }
 }
