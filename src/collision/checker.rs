@@ -38,24 +38,22 @@ fn culled(dist2: f64, radii: f64, best: f64) -> bool {
     r <= 0.0 || dist2 >= r * r
 }
 
-/// A sphere containing `caps` (radii included): the centre of their segment ends' box.
-fn bounding_sphere(caps: &[Capsule]) -> (Point3<f64>, f64) {
-    let Some(first) = caps.first() else {
-        return (Point3::origin(), 0.0);
+/// A sphere around `caps`: the centre of their segment ends' box, the radius that contains
+/// them (their radii included), and how far their segments alone reach from the centre.
+fn bounding_sphere<'c>(caps: impl Iterator<Item = &'c Capsule> + Clone) -> (Point3<f64>, f64, f64) {
+    let mut ends = caps.clone().flat_map(|c| [c.a.coords, c.b.coords]);
+    let Some(first) = ends.next() else {
+        return (Point3::origin(), 0.0, 0.0);
     };
-    let (mut lo, mut hi) = (first.a.coords, first.a.coords);
-    for c in caps {
-        for p in [c.a.coords, c.b.coords] {
-            lo = lo.inf(&p);
-            hi = hi.sup(&p);
-        }
-    }
+    let (lo, hi) = ends.fold((first, first), |(lo, hi), p| (lo.inf(&p), hi.sup(&p)));
     let centre = Point3::from((lo + hi) / 2.0);
+    let reach = |c: &Capsule| (c.a - centre).norm().max((c.b - centre).norm());
     let radius = caps
-        .iter()
-        .map(|c| (c.a - centre).norm().max((c.b - centre).norm()) + c.radius)
+        .clone()
+        .map(|c| reach(c) + c.radius)
         .fold(0.0, f64::max);
-    (centre, radius)
+    let segment_radius = caps.map(reach).fold(0.0, f64::max);
+    (centre, radius, segment_radius)
 }
 
 /// A pole segment prepared for the hot loop (origin, direction, 1/|b − a|², radius).
@@ -252,21 +250,8 @@ impl Checker {
         while k < capsules.len() {
             let link = capsules[k].link;
             let end = k + capsules[k..].iter().take_while(|c| c.link == link).count();
-            let (mut lo, mut hi) = (capsules[k].local.a.coords, capsules[k].local.a.coords);
-            for c in &capsules[k..end] {
-                for p in [c.local.a.coords, c.local.b.coords] {
-                    lo = lo.inf(&p);
-                    hi = hi.sup(&p);
-                }
-            }
-            let centre = Point3::from((lo + hi) / 2.0);
-            let reach =
-                |c: &LinkCapsule| (c.local.a - centre).norm().max((c.local.b - centre).norm());
-            let radius = capsules[k..end]
-                .iter()
-                .map(|c| reach(c) + c.local.radius)
-                .fold(0.0, f64::max);
-            let segment_radius = capsules[k..end].iter().map(reach).fold(0.0, f64::max);
+            let (centre, radius, segment_radius) =
+                bounding_sphere(capsules[k..end].iter().map(|c| &c.local));
             link_spheres.push(LinkSphere {
                 centre,
                 radius,
@@ -337,7 +322,8 @@ impl Checker {
             .iter()
             .map(|w| w.a.coords.norm().max(w.b.coords.norm()) + w.radius)
             .fold(0.0, f64::max);
-        let swing_sphere = bounding_sphere(&swing_caps);
+        let (centre, radius, _) = bounding_sphere(swing_caps.iter());
+        let swing_sphere = (centre, radius);
         let centre = robot.reach_centre();
         let max_pole_radius = world
             .poles

@@ -25,6 +25,7 @@
 //! robot takes 1.5 ms (Climbot-5D) and 12 ms (Climbot-6D), once per `Robot`.
 
 use super::segment::segment_distance_squared;
+use crate::robot::capsule::Capsule;
 use crate::robot::{JointScrew, MAX_DOF, Robot};
 use crate::world::Gripper;
 use nalgebra::{Isometry3, Point3};
@@ -132,7 +133,7 @@ fn link_clearance(robot: &Robot, poses: &[Isometry3<f64>], a: usize, b: usize) -
 }
 
 /// A box of joint values (only `joints` of the pair vary) and its proven clearance.
-struct Box {
+struct JointBox {
     lo: [f64; MAX_DOF],
     hi: [f64; MAX_DOF],
     bound: f64,
@@ -140,18 +141,18 @@ struct Box {
     split: usize,
 }
 
-impl PartialEq for Box {
+impl PartialEq for JointBox {
     fn eq(&self, other: &Self) -> bool {
         self.bound == other.bound
     }
 }
-impl Eq for Box {}
-impl PartialOrd for Box {
+impl Eq for JointBox {}
+impl PartialOrd for JointBox {
     fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
         Some(self.cmp(other))
     }
 }
-impl Ord for Box {
+impl Ord for JointBox {
     /// Lowest bound first out of the (max-)heap.
     fn cmp(&self, other: &Self) -> Ordering {
         other.bound.total_cmp(&self.bound)
@@ -213,6 +214,7 @@ fn prove(robot: &Robot, near: usize, far: usize, joints: &[usize]) -> f64 {
     let mut scratch = Scratch {
         poses: vec![Isometry3::identity(); robot.links.len()],
         screws: [JointScrew::default(); MAX_DOF],
+        near_caps: Vec::new(),
     };
     let (first, mut lowest_seen) = pair.evaluate(lo, hi, &mut scratch);
     let mut heap = BinaryHeap::from([first]);
@@ -238,6 +240,8 @@ fn prove(robot: &Robot, near: usize, far: usize, joints: &[usize]) -> f64 {
 struct Scratch {
     poses: Vec<Isometry3<f64>>,
     screws: [JointScrew; MAX_DOF],
+    /// The near link's capsules at the box's centre.
+    near_caps: Vec<Capsule>,
 }
 
 /// One pair's fixed data: the links, the joints between them and the far link's pieces.
@@ -251,7 +255,7 @@ struct Pair<'a> {
 
 impl Pair<'_> {
     /// The box `[lo, hi]` with its proven clearance, and the clearance at its centre.
-    fn evaluate(&self, lo: [f64; MAX_DOF], hi: [f64; MAX_DOF], s: &mut Scratch) -> (Box, f64) {
+    fn evaluate(&self, lo: [f64; MAX_DOF], hi: [f64; MAX_DOF], s: &mut Scratch) -> (JointBox, f64) {
         let dof = self.robot.dof();
         let mut q = [0.0; MAX_DOF];
         let mut half = [0.0; MAX_DOF];
@@ -266,22 +270,28 @@ impl Pair<'_> {
         let (near_pose, far_pose) = (s.poses[self.near], s.poses[self.far]);
         let mut rho_max = [0.0_f64; MAX_DOF];
         // How far a point (in the base frame at the centre) can move over the box.
+        let screws = &s.screws;
         let mut motion = |p: &Point3<f64>| {
-            let mut rho = [0.0; MAX_DOF];
             let mut beyond = 0.0; // Σ_{i beyond j} ρ_i·h_i
             for &j in self.joints.iter().rev() {
-                rho[j] = axis_distance(p, &s.screws[j]) + beyond;
-                rho_max[j] = rho_max[j].max(rho[j]);
-                beyond += rho[j] * half[j];
+                let rho = axis_distance(p, &screws[j]) + beyond;
+                rho_max[j] = rho_max[j].max(rho);
+                beyond += rho * half[j];
             }
             beyond
         };
+        s.near_caps.clear();
+        s.near_caps.extend(
+            self.robot.links[self.near]
+                .capsules
+                .iter()
+                .map(|c| c.transformed(&near_pose)),
+        );
         let (mut bound, mut centre) = (f64::INFINITY, f64::INFINITY);
         for &(a, b, r) in &self.far_pieces {
             let (a, b) = (far_pose * a, far_pose * b);
             let moved = motion(&a).max(motion(&b));
-            for c in &self.robot.links[self.near].capsules {
-                let c = c.transformed(&near_pose);
+            for c in &s.near_caps {
                 let d = segment_distance_squared(&a, &b, &c.a, &c.b).sqrt() - r - c.radius;
                 centre = centre.min(d);
                 bound = bound.min(d - moved);
@@ -294,7 +304,7 @@ impl Pair<'_> {
             .max_by(|&i, &j| (rho_max[i] * half[i]).total_cmp(&(rho_max[j] * half[j])))
             .unwrap_or(0);
         (
-            Box {
+            JointBox {
                 lo,
                 hi,
                 bound,

@@ -549,12 +549,9 @@ impl<'a> Motion<'a> {
         }
     }
 
-    /// The IK-continuous joint waypoints of the task-space edge `from → to` into `waypoints`
-    /// (from `from.q`), interpolated `task_step` / `angle_step` apart, and the state reached;
-    /// `None` if IK fails or jumps (no check).
     /// Whether the swinging gripper alone clears every pole at each waypoint pose of the
     /// straight task-space edge `from → to` (`task_pieces` of them, the end first, then in
-    /// bisection order): a pose where it does not is a colliding waypoint of that edge,
+    /// halving order): a pose where it does not is a colliding waypoint of that edge,
     /// found without its inverse kinematics. Every shortcut candidate that collided in the
     /// bench's first 10 plans per paper world was stopped by the swinging gripper against a
     /// pole (68 of 68, at the probe that failed), after the whole IK chain along its line
@@ -591,6 +588,9 @@ impl<'a> Motion<'a> {
         }
     }
 
+    /// The IK-continuous joint waypoints of the task-space edge `from → to` into `waypoints`
+    /// (from `from.q`), interpolated `task_step` / `angle_step` apart, and the state reached;
+    /// `None` if IK fails or jumps (no check).
     fn task_waypoints(&mut self, from: &State, to: &Target, end: Option<&State>) -> Option<State> {
         let k = self.task_pieces(from, to);
         self.waypoints.clear();
