@@ -124,6 +124,21 @@ fn verify_of_a_hand_made_plan_through_a_pole_fails_with_exit_1_and_bad_plans_exi
     .unwrap();
     let out = trussclimb(&["verify", "paper-5d", "--plan", "nan.json"], dir.path());
     assert_eq!(out.status.code(), Some(2));
+    // A last sample past the longest step simulated (its step count overflowed before and
+    // the motion went unsimulated): bad input, whatever the size.
+    for t in [1e6, 1e300] {
+        let mut long = v.clone();
+        let last = long["steps"][0]["samples"].as_array().unwrap().len() - 1;
+        long["steps"][0]["samples"][last]["t"] = serde_json::json!(t);
+        std::fs::write(
+            dir.path().join("long.json"),
+            serde_json::to_string(&long).unwrap(),
+        )
+        .unwrap();
+        let out = trussclimb(&["verify", "paper-5d", "--plan", "long.json"], dir.path());
+        assert_eq!(out.status.code(), Some(2), "t = {t}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("at most 3600 s"));
+    }
 }
 
 #[test]
@@ -181,7 +196,25 @@ fn broken_urdfs_and_truncated_recordings_are_bad_input_with_exit_2() {
             urdf.replace("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 1 0\"/>"),
         ),
         ("no grasp frame", urdf.replace("g2_grasp", "g2_tip")),
+        // Past f64's precision in the segment distances (it was judged clear of every pole).
+        (
+            "1e30 m tube",
+            urdf.replace("length=\"0.3\"", "length=\"1e30\""),
+        ),
+        (
+            "negative mass",
+            urdf.replace("<mass value=\"1.0\"/>", "<mass value=\"-1\"/>"),
+        ),
+        ("NaN inertia", urdf.replace("ixx=\"0.01\"", "ixx=\"nan\"")),
+        (
+            "NaN visual",
+            urdf.replace(
+                "<visual name=\"tube\">\n      <origin xyz=\"0 0 0.15\" rpy=\"0 0 0\"/>",
+                "<visual name=\"tube\">\n      <origin xyz=\"0 0 0.15\" rpy=\"0 nan 0\"/>",
+            ),
+        ),
     ] {
+        assert_ne!(text, urdf, "{what}: the edit applies");
         std::fs::write(dir.path().join("bot.urdf"), text).unwrap();
         let out = trussclimb(&["check", "w.toml"], dir.path());
         assert_eq!(out.status.code(), Some(2), "{what}");

@@ -239,6 +239,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// `x` with `decimals` decimals, or in scientific notation where that would print hundreds
+/// of digits (a hand-made plan's 1e300 rad).
+pub fn number(x: f64, decimals: usize) -> String {
+    if x.abs() < 1e9 {
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
 pub fn print_json(v: &serde_json::Value) {
     println!(
         "{}",

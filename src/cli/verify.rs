@@ -14,7 +14,7 @@ use serde_json::json;
 
 use super::plan::{plan_all, plan_file, requests};
 use super::recording::Recording;
-use super::{PlannerArgs, Select, load, print_json};
+use super::{PlannerArgs, Select, load, number, print_json};
 use trussclimb::collision::{Checker, CoherentChecker, DEFAULT_HEADROOM};
 use trussclimb::plan::file::{FORMAT, PlanFile, PlanStep};
 use trussclimb::robot::Robot;
@@ -22,7 +22,7 @@ use trussclimb::sim::climb::{
     ClimbEvent, ClimbLeg, ClimbReport, PlannerVerdict, SwitchReport, verify_climb,
 };
 use trussclimb::sim::verify::{StepFrame, VerifyReport, verify_step};
-use trussclimb::sim::{SimConfig, contacts::Other};
+use trussclimb::sim::{MAX_STEP_DURATION_S, SimConfig, contacts::Other};
 use trussclimb::world::{Gripper, World};
 
 /// The foothold whose frame is `pose` (within 1e-6 m and 1e-6 rad).
@@ -108,6 +108,15 @@ fn read_plan(path: &Path, robot: &Robot) -> Result<PlanFile> {
             }
             prev = x.t;
         }
+        let duration = prev - s.samples[0].t;
+        if duration > MAX_STEP_DURATION_S {
+            bail!(
+                "{}: step \"{}\" lasts {} s; at most {MAX_STEP_DURATION_S} s are simulated (are the times in seconds?)",
+                path.display(),
+                s.id,
+                number(duration, 3)
+            );
+        }
     }
     Ok(plan)
 }
@@ -177,19 +186,19 @@ fn print_report(r: &VerifyReport) {
     }
     for v in &r.joint_limit_violations {
         println!(
-            "  JOINT LIMIT {}: {} plan samples outside [{:.2}°, {:.2}°], first at t = {:.3} s ({:.2}°)",
+            "  JOINT LIMIT {}: {} plan samples outside [{:.2}°, {:.2}°], first at t = {:.3} s ({}°)",
             v.joint,
             v.samples,
             v.lower_rad.to_degrees(),
             v.upper_rad.to_degrees(),
             v.first_time,
-            v.first_q_rad.to_degrees()
+            number(v.first_q_rad.to_degrees(), 2)
         );
     }
     let t = &r.tracking;
     println!(
-        "  tracking: max joint error {:.3}°, grasp {:.2} mm / {:.3}°; final {:.2} mm / {:.3}° (pass ≤ 2 mm, ≤ 1°)",
-        t.max_joint_error_rad.to_degrees(),
+        "  tracking: max joint error {}°, grasp {:.2} mm / {:.3}°; final {:.2} mm / {:.3}° (pass ≤ 2 mm, ≤ 1°)",
+        number(t.max_joint_error_rad.to_degrees(), 3),
         t.max_grasp_position_error_m * 1e3,
         t.max_grasp_orientation_error_rad.to_degrees(),
         t.final_position_error_m * 1e3,

@@ -34,8 +34,11 @@ use rand_chacha::ChaCha8Rng;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-/// Longest piece (m) of a far capsule's segment in the bound.
+/// Longest piece (m) of a far capsule's segment in the bound...
 const PIECE_M: f64 = 0.01;
+/// ...unless that makes more pieces than this (a URDF's link may be metres long: the bound
+/// holds for pieces of any length, it only loosens).
+const MAX_PIECES: usize = 256;
 /// The search stops once the proven clearance is this close (m) to the lowest one seen.
 const TOLERANCE_M: f64 = 0.001;
 /// Box evaluations per pair before the search stops with what it has proven.
@@ -163,7 +166,9 @@ impl Ord for JointBox {
 fn pieces(robot: &Robot, far: usize) -> Vec<(Point3<f64>, Point3<f64>, f64)> {
     let mut out = Vec::new();
     for c in &robot.links[far].capsules {
-        let k = ((c.b - c.a).norm() / PIECE_M).ceil().max(1.0) as usize;
+        let k = ((c.b - c.a).norm() / PIECE_M)
+            .ceil()
+            .clamp(1.0, MAX_PIECES as f64) as usize;
         for i in 0..k {
             let (s, t) = (i as f64 / k as f64, (i + 1) as f64 / k as f64);
             out.push((c.a + (c.b - c.a) * s, c.a + (c.b - c.a) * t, c.radius));

@@ -61,10 +61,15 @@ pub enum Shape {
     },
 }
 
+/// The largest size or offset (m) a URDF may give: a climbing robot's links are metres at
+/// most, and far beyond this the segment distances lose their precision in f64 (a 1e30 m
+/// cylinder was judged clear of every pole). Larger is taken for a unit slip.
+pub const MAX_URDF_LENGTH_M: f64 = 100.0;
+
 /// The shape of a URDF `<geometry>`: box, cylinder or sphere with finite, non-negative
-/// dimensions; `None` for capsules, meshes and invalid dimensions.
+/// dimensions up to [`MAX_URDF_LENGTH_M`]; `None` for capsules, meshes and invalid dimensions.
 pub fn shape_from_urdf(geometry: &urdf_rs::Geometry) -> Option<Shape> {
-    let ok = |x: f64| x.is_finite() && x >= 0.0;
+    let ok = |x: f64| x.is_finite() && (0.0..=MAX_URDF_LENGTH_M).contains(&x);
     match geometry {
         urdf_rs::Geometry::Box { size } if size.iter().all(|&x| ok(x)) => Some(Shape::Box {
             half: Vector3::new(size[0], size[1], size[2]) / 2.0,
@@ -384,6 +389,10 @@ mod tests {
                 length: 0.1,
             },
             G::Sphere { radius: -1.0 },
+            G::Cylinder {
+                radius: 0.045,
+                length: 1e30,
+            },
         ];
         for g in &rejected {
             assert_eq!(shape_from_urdf(g), None, "{g:?}");

@@ -10,7 +10,7 @@ mod tree;
 use std::path::Path;
 use std::sync::OnceLock;
 
-use nalgebra::{Isometry3, Point3, Unit, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Unit, Vector3};
 
 pub use ik::{IkSolutions, MAX_DOF};
 use tree::{RootedTree, TreeJoint};
@@ -114,6 +114,61 @@ fn gi(g: Gripper) -> usize {
     }
 }
 
+/// A URDF `<origin>` as an isometry, if it is finite and within [`capsule::MAX_URDF_LENGTH_M`].
+fn check_origin(pose: &urdf_rs::Pose) -> Result<Isometry3<f64>, String> {
+    let finite = pose.xyz.0.iter().chain(&pose.rpy.0).all(|v| v.is_finite());
+    let iso = capsule::isometry_from_urdf(pose);
+    if !finite || iso.translation.vector.norm() > capsule::MAX_URDF_LENGTH_M {
+        return Err(format!(
+            "origin {:?} {:?} is not finite or is over {} m away",
+            pose.xyz.0,
+            pose.rpy.0,
+            capsule::MAX_URDF_LENGTH_M
+        ));
+    }
+    Ok(iso)
+}
+
+/// rapier takes a link's `<inertial>` as it is: a negative or NaN mass or inertia would be
+/// simulated as nonsense, so it is bad input. A zero mass (a massless frame) is the URDF
+/// default and allowed.
+fn check_inertial(inertial: &urdf_rs::Inertial) -> Result<(), String> {
+    let i = &inertial.inertia;
+    let tensor = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
+    let finite = tensor.iter().all(|v| v.is_finite());
+    let psd = finite
+        && tensor
+            .symmetric_eigenvalues()
+            .iter()
+            .all(|&e| e >= -1e-9 * tensor.norm());
+    let mass = inertial.mass.value;
+    if !(mass.is_finite() && mass >= 0.0) || !psd {
+        return Err(format!(
+            "inertial needs a finite mass >= 0 and a finite, positive semi-definite inertia (mass {mass}, inertia {:?})",
+            [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz]
+        ));
+    }
+    check_origin(&inertial.origin).map(|_| ())
+}
+
+/// A `<visual>` goes into the recording as the URDF text Foxglove draws: its sizes must be
+/// finite and non-negative (meshes are passed on as they are).
+fn check_visual(visual: &urdf_rs::Visual) -> Result<(), String> {
+    use urdf_rs::Geometry as G;
+    let sizes: Vec<f64> = match &visual.geometry {
+        G::Box { size } => size.0.to_vec(),
+        G::Cylinder { radius, length } | G::Capsule { radius, length } => vec![*radius, *length],
+        G::Sphere { radius } => vec![*radius],
+        G::Mesh { scale, .. } => scale.map(|s| s.0.to_vec()).unwrap_or_default(),
+    };
+    if !sizes.iter().all(|v| v.is_finite() && *v >= 0.0) {
+        return Err(format!("visual geometry has sizes {sizes:?}: they must be finite and >= 0"));
+    }
+    check_origin(&visual.origin).map(|_| ())
+}
+
 impl Robot {
     /// A built-in model by name (`climbot5d`, `climbot6d`).
     pub fn builtin(name: &str) -> Result<Robot, RobotError> {
@@ -148,18 +203,17 @@ impl Robot {
         for l in &urdf.links {
             let mut shapes = Vec::new();
             let mut capsules = Vec::new();
+            check_inertial(&l.inertial)
+                .and_then(|()| l.visual.iter().try_for_each(check_visual))
+                .map_err(|m| model_err(format!("link \"{}\": {m}", l.name)))?;
             for c in &l.collision {
-                let origin = capsule::isometry_from_urdf(&c.origin);
-                if !origin.translation.vector.iter().all(|v| v.is_finite()) {
-                    return Err(model_err(format!(
-                        "link \"{}\": collision origin is not finite",
-                        l.name
-                    )));
-                }
+                let origin = check_origin(&c.origin)
+                    .map_err(|m| model_err(format!("link \"{}\": collision {m}", l.name)))?;
                 let shape = capsule::shape_from_urdf(&c.geometry).ok_or_else(|| {
                     model_err(format!(
-                        "link \"{}\": collision geometry must be a box, cylinder or sphere with positive finite sizes",
-                        l.name
+                        "link \"{}\": collision geometry must be a box, cylinder or sphere with finite sizes from 0 to {} m",
+                        l.name,
+                        capsule::MAX_URDF_LENGTH_M
                     ))
                 })?;
                 capsules.extend(capsule::bounding_capsules(&shape, &origin));
@@ -187,7 +241,8 @@ impl Robot {
                     j.name, j.child.link
                 ))
             })?;
-            let origin = capsule::isometry_from_urdf(&j.origin);
+            let origin = check_origin(&j.origin)
+                .map_err(|m| model_err(format!("joint \"{}\": {m}", j.name)))?;
             let actuated = match j.joint_type {
                 urdf_rs::JointType::Fixed => None,
                 urdf_rs::JointType::Revolute => {

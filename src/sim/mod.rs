@@ -117,7 +117,14 @@ pub enum SimError {
     Foothold(usize),
     #[error("plan step has no samples or non-increasing sample times")]
     Samples,
+    #[error("plan step lasts {0} s; at most {MAX_STEP_DURATION_S} s are simulated")]
+    Duration(f64),
 }
+
+/// The longest plan step that is simulated (s). Planned steps take seconds; a hand-made one
+/// lasting over an hour is taken for a unit slip (ms written as s), not simulated for hours
+/// (and a time past ~1e19 steps would overflow the step count).
+pub const MAX_STEP_DURATION_S: f64 = 3600.0;
 
 impl PoleGeom {
     /// The solid of a world pole: section frame at the middle of the axis.

@@ -3,7 +3,7 @@
 
 use super::contacts::{Contact, NearMiss, Other};
 use super::scene::{JointLimits, Simulation};
-use super::{SimConfig, SimError};
+use super::{MAX_STEP_DURATION_S, SimConfig, SimError};
 use crate::plan::file::{PlanStep, Sample};
 use crate::robot::Robot;
 use crate::world::{Gripper, World};
@@ -223,6 +223,10 @@ fn check_samples(samples: &[Sample], dof: usize) -> Result<(), SimError> {
     }
     if samples.windows(2).any(|w| w[1].t <= w[0].t) {
         return Err(SimError::Samples);
+    }
+    let duration = samples[samples.len() - 1].t - samples[0].t;
+    if duration > MAX_STEP_DURATION_S {
+        return Err(SimError::Duration(duration));
     }
     Ok(())
 }
