@@ -38,6 +38,12 @@ const CASES: &[(&str, &str, &str)] = &[
         "length = -3.0 must be positive",
     ),
     ("nan_length", r#"pole "A""#, "length = NaN is not finite"),
+    (
+        "huge_length",
+        r#"pole "A""#,
+        "reaches 1e30 m along an axis and is 0.06 m thick: a world lies within 1000 m",
+    ),
+    ("far_p0", r#"pole "B""#, "reaches 1500.0 m along an axis"),
     ("zero_size", r#"pole "B""#, "size = 0.0 must be positive"),
     (
         "roll_on_cylinder",

@@ -270,6 +270,11 @@ fn positive(src: &Source, v: &Spanned<f64>, key: &str, item: &str) -> Result<f64
     }
 }
 
+/// The largest coordinate, pole length or pole size (m) of a world. rapier's f32 resolves
+/// 0.06 mm at 1 km and 1 mm at 10 km, against contacts judged at depth 0; far past it the
+/// planner's f64 segment distances lose their precision too (a 1e30 m pole).
+pub const MAX_EXTENT_M: f64 = 1000.0;
+
 fn poles(src: &Source, raw: &[Spanned<RawPole>]) -> Result<Vec<Pole>, WorldError> {
     let mut seen = HashMap::new();
     let mut out = Vec::with_capacity(raw.len());
@@ -298,6 +303,23 @@ fn poles(src: &Source, raw: &[Spanned<RawPole>]) -> Result<Vec<Pole>, WorldError
         let dir = Unit::new_normalize(d / scale);
         let length = positive(src, &r.length, "length", &item)?;
         let size = positive(src, &r.size, "size", &item)?;
+        let reach = p0.amax().max((p0 + dir.into_inner() * length).amax());
+        if reach.max(size) > MAX_EXTENT_M {
+            let span = if size > MAX_EXTENT_M {
+                r.size.span()
+            } else if p0.amax() > MAX_EXTENT_M {
+                r.p0.span()
+            } else {
+                r.length.span()
+            };
+            return Err(src.error(
+                span,
+                &item,
+                format!(
+                    "the pole reaches {reach:?} m along an axis and is {size:?} m thick: a world lies within {MAX_EXTENT_M} m of its origin (rapier simulates in f32, 0.06 mm steps at 1 km)"
+                ),
+            ));
+        }
         let roll = match (&r.roll_deg, shape) {
             (None, _) => 0.0,
             (Some(roll), PoleShape::Square) => finite(src, roll, "roll_deg", &item)?.to_radians(),
