@@ -235,4 +235,27 @@ fn broken_urdfs_and_truncated_recordings_are_bad_input_with_exit_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stdout).contains("TRUNCATED"));
     assert!(String::from_utf8_lossy(&out.stderr).contains("truncated"));
+    // Corrupt bytes: bad input, never a panic. The first chunk's uncompressed size made
+    // huge (mcap's ChunkReader allocated it and aborted), then bytes flipped here and there
+    // (caught by the chunk and data-section CRCs).
+    let mut at = mcap::MAGIC.len();
+    while bytes[at] != mcap::records::op::CHUNK {
+        at += 9 + u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+    }
+    let mut huge = bytes.clone();
+    // opcode, record length, message start and end time, then the uncompressed size.
+    huge[at + 25..at + 33].copy_from_slice(&(u64::MAX / 3).to_le_bytes());
+    let flips = [3, 5, 7, 11].map(|k| {
+        let mut b = bytes.clone();
+        let i = b.len() * k / 13;
+        b[i] ^= 0x55;
+        b
+    });
+    for (k, corrupt) in std::iter::once(huge).chain(flips).enumerate() {
+        std::fs::write(dir.path().join("bad.mcap"), &corrupt).unwrap();
+        let out = trussclimb(&["replay", "bad.mcap"], dir.path());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "case {k}: {stderr}");
+        assert!(stderr.contains("corrupt"), "case {k}: {stderr}");
+    }
 }

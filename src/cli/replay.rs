@@ -65,7 +65,7 @@ pub fn run(path: &Path, json_out: bool) -> Result<ExitCode> {
     if s.truncated {
         // Bad input (exit 2), but everything readable was read and shown above.
         eprintln!(
-            "error: {} is truncated{}: replayed up to its last complete chunk ({} messages)",
+            "error: {} is truncated or corrupt{}: replayed up to its last complete chunk ({} messages)",
             path.display(),
             s.stopped_by
                 .as_deref()

@@ -4,13 +4,19 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
-use mcap::read::{ChunkReader, LinearReader, Options};
-use mcap::records::Record;
+use mcap::records::{Record, op};
+use mcap::sans_io::linear_reader::{
+    LinearReadEvent, LinearReader as SansIoReader, LinearReaderOptions,
+};
 use serde::Serialize;
 
 use super::time::sim_time_s;
 use super::writer::{END_META_NAME, STATUS_COMPLETE};
 use super::{RecordError, topic};
+
+/// The largest chunk or record read (1 GiB); the recorder's chunks hold one simulated second,
+/// well under a megabyte.
+const MAX_CHUNK_BYTES: usize = 1 << 30;
 
 /// One topic of a recording.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -133,16 +139,7 @@ impl Scan {
                 }
                 self.messages += 1;
             }
-            Record::Chunk { header, data } => {
-                // A chunk counts only if it decodes whole.
-                let records = ChunkReader::new(header, &data)
-                    .and_then(|r| r.collect::<Result<Vec<_>, _>>())
-                    .map_err(|e| format!("chunk {}: {e}", self.chunks + 1))?;
-                for r in records {
-                    self.apply(r)?;
-                }
-                self.chunks += 1;
-            }
+            // Chunks are read whole by `records_of_chunk` in `replay_summary`.
             Record::Attachment { header, data, .. } => self.attachments.push(AttachmentSummary {
                 name: header.name,
                 media_type: header.media_type,
@@ -156,6 +153,51 @@ impl Scan {
         }
         Ok(())
     }
+}
+
+/// Feeds `bytes` to an mcap reader with `options` and hands each record (opcode, body) to
+/// `f`, stopping at the first error of either.
+fn for_each_record(
+    options: LinearReaderOptions,
+    mut bytes: &[u8],
+    mut f: impl FnMut(u8, &[u8]) -> Result<(), String>,
+) -> Result<(), String> {
+    let mut reader = SansIoReader::new_with_options(options);
+    while let Some(event) = reader.next_event() {
+        match event.map_err(|e| e.to_string())? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(bytes.len());
+                reader.insert(n).copy_from_slice(&bytes[..n]);
+                reader.notify_read(n);
+                bytes = &bytes[n..];
+            }
+            LinearReadEvent::Record { data, opcode } => f(opcode, data)?,
+        }
+    }
+    Ok(())
+}
+
+/// The records in one chunk record's `body`, checked whole before any is returned. mcap's
+/// `ChunkReader` trusts the lengths inside a chunk (a corrupt one aborted the process on a
+/// failed allocation) and checks no CRC, so the chunk is read here as a one-record stream
+/// by mcap's own reader, with its CRC checked first and every length bounded.
+fn records_of_chunk(body: &[u8]) -> Result<Vec<Record<'static>>, String> {
+    let mut stream = Vec::with_capacity(9 + body.len());
+    stream.push(op::CHUNK);
+    stream.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    stream.extend_from_slice(body);
+    let options = LinearReaderOptions::default()
+        .with_skip_start_magic(true)
+        .with_skip_end_magic(true)
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(MAX_CHUNK_BYTES);
+    let mut out = Vec::new();
+    for_each_record(options, &stream, |opcode, data| {
+        let record = mcap::parse_record(opcode, data).map_err(|e| e.to_string())?;
+        out.push(record.into_owned());
+        Ok(())
+    })?;
+    Ok(out)
 }
 
 /// Reads what `path` holds: topics with schema, encodings, counts and time range, metadata,
@@ -178,17 +220,26 @@ pub fn replay_summary(path: &Path) -> Result<ReplaySummary, RecordError> {
     let mut scan = Scan::default();
     let mut stopped_by = None;
     if data.len() >= magic.len() {
-        let reader = LinearReader::new_with_options(&data, Options::IgnoreEndMagic.into())
-            .map_err(|e| not_mcap(&e.to_string()))?;
-        for record in reader {
-            if let Err(e) = record
-                .map_err(|e| e.to_string())
-                .and_then(|r| scan.apply(r))
-            {
-                stopped_by = Some(e);
-                break;
+        let options = LinearReaderOptions::default()
+            .with_skip_end_magic(true)
+            .with_emit_chunks(true)
+            .with_validate_data_section_crc(true)
+            .with_validate_summary_section_crc(true)
+            .with_record_length_limit(data.len());
+        let result = for_each_record(options, &data, |opcode, body| {
+            if opcode != op::CHUNK {
+                return scan.apply(mcap::parse_record(opcode, body).map_err(|e| e.to_string())?);
             }
-        }
+            // A chunk counts only if it decodes whole.
+            let records =
+                records_of_chunk(body).map_err(|e| format!("chunk {}: {e}", scan.chunks + 1))?;
+            for r in records {
+                scan.apply(r)?;
+            }
+            scan.chunks += 1;
+            Ok(())
+        });
+        stopped_by = result.err();
     }
     let truncated = stopped_by.is_some() || !scan.footer || !data.ends_with(magic);
     let complete = scan

@@ -164,7 +164,9 @@ fn check_visual(visual: &urdf_rs::Visual) -> Result<(), String> {
         G::Mesh { scale, .. } => scale.map(|s| s.0.to_vec()).unwrap_or_default(),
     };
     if !sizes.iter().all(|v| v.is_finite() && *v >= 0.0) {
-        return Err(format!("visual geometry has sizes {sizes:?}: they must be finite and >= 0"));
+        return Err(format!(
+            "visual geometry has sizes {sizes:?}: they must be finite and >= 0"
+        ));
     }
     check_origin(&visual.origin).map(|_| ())
 }
