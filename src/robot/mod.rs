@@ -144,7 +144,7 @@ fn check_inertial(inertial: &urdf_rs::Inertial) -> Result<(), String> {
             .iter()
             .all(|&e| e >= -1e-9 * tensor.norm());
     let mass = inertial.mass.value;
-    if !(mass.is_finite() && mass >= 0.0) || !psd {
+    if !(mass.is_finite() && mass >= 0.0 && psd) {
         return Err(format!(
             "inertial needs a finite mass >= 0 and a finite, positive semi-definite inertia (mass {mass}, inertia {:?})",
             [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz]
