@@ -259,3 +259,26 @@ fn broken_urdfs_and_truncated_recordings_are_bad_input_with_exit_2() {
         assert!(stderr.contains("corrupt"), "case {k}: {stderr}");
     }
 }
+
+#[test]
+fn planner_options_out_of_range_are_bad_input_with_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    for (option, value) in [
+        ("--max-nodes", "1"),
+        ("--time-limit", "0"),
+        ("--time-limit", "nan"),
+        // Past what a Duration holds (it panicked converting it).
+        ("--time-limit", "1e300"),
+        ("--margin", "nan"),
+        ("--retreat", "inf"),
+        ("--accel-limit", "0"),
+    ] {
+        let out = trussclimb(
+            &["plan", "paper-5d", "--step", "S1", option, value],
+            dir.path(),
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{option} {value}: {stderr}");
+        assert!(stderr.contains(option), "{option} {value}: {stderr}");
+    }
+}

@@ -184,9 +184,12 @@ impl PlannerArgs {
         if self.max_nodes < 2 {
             bail!("--max-nodes must be at least 2");
         }
-        if !(self.time_limit.is_finite() && self.time_limit > 0.0) {
-            bail!("--time-limit must be a positive number of seconds");
-        }
+        let Some(time_limit) = Duration::try_from_secs_f64(self.time_limit)
+            .ok()
+            .filter(|d| !d.is_zero())
+        else {
+            bail!("--time-limit must be a positive number of seconds below 1.8e19");
+        };
         if !(self.margin.is_finite() && self.margin >= 0.0) {
             bail!("--margin must be a non-negative number of metres");
         }
@@ -198,7 +201,7 @@ impl PlannerArgs {
         }
         o.rrt.max_nodes = self.max_nodes;
         o.rrt.max_iterations = self.max_iterations;
-        o.rrt.time_limit = Duration::from_secs_f64(self.time_limit);
+        o.rrt.time_limit = time_limit;
         o.margin = self.margin;
         o.motion.sweep = (2.0 * self.margin).clamp(0.002, 0.01);
         o.retreat_dz = self.retreat;

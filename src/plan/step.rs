@@ -3,7 +3,7 @@
 //! pole), Bi-RRT between P′ and Q′, shortcut + B-spline smoothing, time parameterisation
 //! with the URDF velocity limits and the acceleration limit, and the plan-file step.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use nalgebra::{Isometry3, Translation3, Vector3};
 use rand::Rng;
@@ -517,7 +517,10 @@ pub fn plan_step<R: Rng>(
         // world (steps in turn, seeds 1–50) kept a lazily accepted edge that then collided,
         // and each such plan searches again (task space: 1 of 50 for 5D, 5 for 6D).
         cfg.lazy_edges &= motion.space.kind == SpaceKind::Task;
-        let deadline = t_start + opts.rrt.time_limit;
+        // A limit past what an Instant can hold is no limit (`+` would panic).
+        let deadline = t_start
+            .checked_add(opts.rrt.time_limit)
+            .unwrap_or_else(|| t_start + Duration::from_secs(u32::MAX.into()));
         if Instant::now() >= deadline {
             failure = BiRrtFailure::TimeLimit;
             break;

@@ -117,7 +117,7 @@ pub enum SimError {
     Foothold(usize),
     #[error("plan step has no samples or non-increasing sample times")]
     Samples,
-    #[error("plan step lasts {0} s; at most {MAX_STEP_DURATION_S} s are simulated")]
+    #[error("plan step lasts {0:.0} s; at most {MAX_STEP_DURATION_S} s are simulated")]
     Duration(f64),
 }
 
