@@ -6,10 +6,12 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
     /// A file could not be created, written, renamed or read.
-    #[error("{}: {source}", path.display())]
+    /// (`error` is shown in the message, so it is not also the error's `source`: printed with
+    /// its chain, the reason appeared twice.)
+    #[error("{}: {error}", path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The Foxglove SDK's MCAP writer failed.
     #[error("MCAP writer: {0}")]

@@ -204,9 +204,9 @@ fn records_of_chunk(body: &[u8]) -> Result<Vec<Record<'static>>, String> {
 /// attachments, the verdict and the contact count. A file cut at any byte is read up to its
 /// last complete chunk and marked `truncated`; a file that is not MCAP is an error.
 pub fn replay_summary(path: &Path) -> Result<ReplaySummary, RecordError> {
-    let data = std::fs::read(path).map_err(|source| RecordError::Io {
+    let data = std::fs::read(path).map_err(|error| RecordError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     let not_mcap = |reason: &str| RecordError::NotMcap {
         path: path.to_path_buf(),

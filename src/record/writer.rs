@@ -135,9 +135,9 @@ impl Recorder {
     /// the metadata record `trussclimb`: version, command line, seed, world, robot, steps.
     pub fn create(path: &Path, meta: &RecordingMeta) -> Result<Self, RecordError> {
         let partial = partial_path(path);
-        let io = |source| RecordError::Io {
+        let io = |error| RecordError::Io {
             path: partial.clone(),
-            source,
+            error,
         };
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(io)?;
@@ -538,11 +538,11 @@ impl Recorder {
         handle.write_metadata(END_META_NAME, end)?;
         let file = handle.close()?.into_inner().map_err(|e| RecordError::Io {
             path: self.partial.clone(),
-            source: e.into_error(),
+            error: e.into_error(),
         })?;
-        file.sync_all().map_err(|source| RecordError::Io {
+        file.sync_all().map_err(|error| RecordError::Io {
             path: self.partial.clone(),
-            source,
+            error,
         })
     }
 
@@ -555,9 +555,9 @@ impl Recorder {
             });
         }
         self.close(STATUS_COMPLETE)?;
-        std::fs::rename(&self.partial, &self.target).map_err(|source| RecordError::Io {
+        std::fs::rename(&self.partial, &self.target).map_err(|error| RecordError::Io {
             path: self.target.clone(),
-            source,
+            error,
         })?;
         Ok(self.target.clone())
     }
