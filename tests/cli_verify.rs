@@ -124,6 +124,22 @@ fn verify_of_a_hand_made_plan_through_a_pole_fails_with_exit_1_and_bad_plans_exi
     .unwrap();
     let out = trussclimb(&["verify", "paper-5d", "--plan", "nan.json"], dir.path());
     assert_eq!(out.status.code(), Some(2));
+    // A first sample off the from-foothold: the simulation would start where the robot
+    // never was (it ran, and passed where it met no pole).
+    let mut off = v.clone();
+    let q0: Vec<f64> = serde_json::from_value(off["steps"][0]["samples"][0]["q"].clone()).unwrap();
+    off["steps"][0]["samples"][0]["q"] =
+        serde_json::json!(q0.iter().map(|x| x + 0.2).collect::<Vec<_>>());
+    std::fs::write(
+        dir.path().join("off.json"),
+        serde_json::to_string(&off).unwrap(),
+    )
+    .unwrap();
+    let out = trussclimb(&["verify", "paper-5d", "--plan", "off.json"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("does not start holding its from-foothold")
+    );
     // A last sample past the longest step simulated (its step count overflowed before and
     // the motion went unsimulated): bad input, whatever the size.
     for t in [1e6, 1e300] {
@@ -281,4 +297,35 @@ fn planner_options_out_of_range_are_bad_input_with_exit_2() {
         assert_eq!(out.status.code(), Some(2), "{option} {value}: {stderr}");
         assert!(stderr.contains(option), "{option} {value}: {stderr}");
     }
+}
+
+#[test]
+fn a_climb_plan_whose_step_starts_off_where_the_last_ended_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = trussclimb(
+        &["plan", "paper-5d", "--climb", "C1", "--out", "climb.json"],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(0));
+    let text = std::fs::read_to_string(dir.path().join("climb.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // One joint of the second leg's first sample 1 mrad off: the leg would start from the
+    // simulated joints and jump to its plan.
+    let q = &mut v["steps"][1]["samples"][0]["q"][2];
+    *q = serde_json::json!(q.as_f64().unwrap() + 1e-3);
+    std::fs::write(
+        dir.path().join("jump.json"),
+        serde_json::to_string(&v).unwrap(),
+    )
+    .unwrap();
+    let out = trussclimb(&["verify", "paper-5d", "--plan", "jump.json"], dir.path());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("does not start where the climb's step before it ended"),
+        "{stderr}"
+    );
+    // The plan as written passes.
+    let out = trussclimb(&["verify", "paper-5d", "--plan", "climb.json"], dir.path());
+    assert_eq!(out.status.code(), Some(0));
 }

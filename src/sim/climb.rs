@@ -13,7 +13,7 @@
 //! counted, the released gripper expected to stay on its foothold.
 
 use super::scene::{JointLimits, Simulation};
-use super::verify::{StepFrame, VerifyReport, pose_error, verify_samples};
+use super::verify::{StepFrame, VerifyReport, check_start, pose_error, verify_samples};
 use super::{SimConfig, SimError};
 use crate::plan::file::{PlanFile, PlanStep, Pose, Sample};
 use crate::robot::Robot;
@@ -24,6 +24,10 @@ use std::ops::ControlFlow;
 
 /// Hold time of the configuration right after a base switch, seconds.
 pub const SWITCH_HOLD_S: f64 = 0.1;
+
+/// Largest |Δq| (rad) between a leg's last sample and the next leg's first: the planner
+/// writes the same vector, a hand-made plan may round it.
+const CONTINUITY_RAD: f64 = 1e-6;
 
 /// The planner's collision verdict on a configuration, for one leg's base.
 pub type PlannerVerdict<'a> = Box<dyn Fn(&[f64]) -> bool + 'a>;
@@ -232,6 +236,24 @@ pub fn verify_climb<'a>(
         if w[1].base != w[0].base.other() || w[1].base_foothold != w[0].target_foothold {
             return Err(ClimbError::Chain(w[1].step.id.clone()));
         }
+        // The next leg starts from the simulated joints, so its plan must start where the
+        // leg before it ended (the planner writes the same vector).
+        let (end, start) = (w[0].step.samples.last(), w[1].step.samples.first());
+        if let (Some(end), Some(start)) = (end, start) {
+            let jump_rad = end
+                .q
+                .iter()
+                .zip(&start.q)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            if !(jump_rad <= CONTINUITY_RAD) || end.q.len() != start.q.len() {
+                return Err(SimError::Continuity {
+                    step: w[1].step.id.clone(),
+                    jump_rad,
+                }
+                .into());
+            }
+        }
     }
     let frame_of = |i: usize| {
         world
@@ -240,6 +262,15 @@ pub fn verify_climb<'a>(
             .map(|f| f.frame)
             .ok_or(SimError::Foothold(i))
     };
+    for leg in legs {
+        check_start(
+            robot,
+            leg.base,
+            &frame_of(leg.base_foothold)?,
+            leg.step,
+            cfg,
+        )?;
+    }
     let hold_cfg = SimConfig {
         settle_s: SWITCH_HOLD_S,
         ..cfg.clone()

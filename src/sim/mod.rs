@@ -119,6 +119,20 @@ pub enum SimError {
     Samples,
     #[error("plan step lasts {0:.0} s; at most {MAX_STEP_DURATION_S} s are simulated")]
     Duration(f64),
+    #[error(
+        "step \"{step}\" does not start holding its from-foothold: its first sample puts the swinging grasp frame {:.1} mm / {:.2}° from from_pose (the simulation starts there as it is)",
+        position_m * 1e3,
+        orientation_rad.to_degrees()
+    )]
+    Start {
+        step: String,
+        position_m: f64,
+        orientation_rad: f64,
+    },
+    #[error(
+        "step \"{step}\" does not start where the climb's step before it ended: its first sample is {jump_rad:.2e} rad from that step's last"
+    )]
+    Continuity { step: String, jump_rad: f64 },
 }
 
 /// The longest plan step that is simulated (s). Planned steps take seconds; a hand-made one

@@ -420,6 +420,34 @@ pub fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
     )
 }
 
+/// A step starts holding its `from` foothold: the simulation takes the first sample as it is,
+/// so a plan that starts elsewhere would be judged from a pose it never reached. The first
+/// sample's swinging grasp frame (FK from the base foothold's frame `base_frame`) must lie on
+/// `step.from_pose` within the final tolerances (2 mm and 1° by default).
+pub fn check_start(
+    robot: &Robot,
+    base: Gripper,
+    base_frame: &Isometry3<f64>,
+    step: &PlanStep,
+    cfg: &SimConfig,
+) -> Result<(), SimError> {
+    let first = step.samples.first().ok_or(SimError::Samples)?;
+    if first.q.len() != robot.joints.len() || first.q.iter().any(|v| !v.is_finite()) {
+        return Err(SimError::NotFinite);
+    }
+    let from = step.from_pose.to_isometry().ok_or(SimError::NotFinite)?;
+    let (position_m, orientation_rad) =
+        pose_error(&(base_frame * robot.swing_pose(base, &first.q)), &from);
+    if position_m > cfg.final_position_tol || orientation_rad > cfg.final_orientation_tol {
+        return Err(SimError::Start {
+            step: step.id.clone(),
+            position_m,
+            orientation_rad,
+        });
+    }
+    Ok(())
+}
+
 /// Verifies one step of a plan file: `robot` with gripper `base` on foothold `base_foothold`
 /// of `world`, the swinging gripper expected on `target_foothold` at the end.
 #[allow(clippy::too_many_arguments)]
@@ -451,6 +479,12 @@ pub fn verify_step(
         .get(target_foothold)
         .ok_or(SimError::Foothold(target_foothold))?
         .frame;
+    let base_frame = world
+        .footholds
+        .get(base_foothold)
+        .ok_or(SimError::Foothold(base_foothold))?
+        .frame;
+    check_start(robot, base, &base_frame, step, cfg)?;
     let mut sim = Simulation::new(robot, world, base, base_foothold, cfg)?;
     verify_samples(
         &mut sim,
