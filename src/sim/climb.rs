@@ -246,7 +246,7 @@ pub fn verify_climb<'a>(
                 .zip(&start.q)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
-            if !(jump_rad <= CONTINUITY_RAD) || end.q.len() != start.q.len() {
+            if jump_rad > CONTINUITY_RAD || end.q.len() != start.q.len() {
                 return Err(SimError::Continuity {
                     step: w[1].step.id.clone(),
                     jump_rad,
