@@ -10,6 +10,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
 use super::plan::{plan_all, plan_file, requests};
@@ -19,7 +20,7 @@ use trussclimb::collision::{Checker, CoherentChecker, DEFAULT_HEADROOM};
 use trussclimb::plan::file::{FORMAT, PlanFile, PlanStep};
 use trussclimb::robot::Robot;
 use trussclimb::sim::climb::{
-    ClimbEvent, ClimbLeg, ClimbReport, PlannerVerdict, SwitchReport, verify_climb,
+    ClimbEvent, ClimbLeg, ClimbReport, PlannerVerdict, SWITCH_HOLD_S, SwitchReport, verify_climb,
 };
 use trussclimb::sim::verify::{StepFrame, VerifyReport, verify_step};
 use trussclimb::sim::{MAX_STEP_DURATION_S, SimConfig, contacts::Other};
@@ -256,6 +257,7 @@ fn planner_verdict<'a>(
 /// A climb plan as one physics run ([`verify_climb`]): the recording's time and `/tf` run on
 /// across base switches, and every `/climb/step` mark names the holding gripper and foothold.
 #[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)]
 fn run_climb(
     world: &World,
     robot: &Robot,
@@ -265,6 +267,7 @@ fn run_climb(
     rec: &mut Recording,
     interrupt: &AtomicBool,
     json_out: bool,
+    progress: &mut SimProgress,
 ) -> Result<ClimbReport> {
     let legs = ClimbLeg::from_plan(world, plan)?;
     let checkers =
@@ -299,13 +302,14 @@ fn run_climb(
                     })
                     .collect();
                 (leg_start, sim_step, switch_pass) = (*time, 0, true);
+                progress.bar.set_message(l.step.id.clone());
                 rec.offset = *time;
                 rec.step_start(*index, l.step, &marks[*index], &path);
             }
             ClimbEvent::Switch { report, .. } => {
                 switch_pass = report.pass;
                 if !json_out {
-                    print_switch(report);
+                    progress.print(|| print_switch(report));
                 }
             }
             ClimbEvent::Frame { index, frame, .. } => {
@@ -317,6 +321,7 @@ fn run_climb(
                 };
                 let base_frame = world.footholds[l.base_foothold].frame;
                 rec.frame(&local, &l.step.id, sim_step, robot, l.base, &base_frame);
+                progress.step();
             }
             ClimbEvent::LegEnd {
                 index,
@@ -333,7 +338,7 @@ fn run_climb(
                     time - leg_start,
                 );
                 if !json_out {
-                    print_report(report);
+                    progress.print(|| print_report(report));
                 }
             }
         }
@@ -361,6 +366,51 @@ fn print_switch(s: &SwitchReport) {
         s.hold.tracking.final_position_error_m * 1e3,
         if s.pass { "PASS" } else { "FAIL" }
     );
+}
+
+/// Simulated time as a progress bar on stderr (drawn only on a terminal, so CI logs and
+/// pipes stay clean): a long step or climb shows how far it is. It advances every 100
+/// physics steps, which keeps its cost far below a step's.
+struct SimProgress {
+    bar: ProgressBar,
+    pending: u64,
+}
+
+impl SimProgress {
+    const EVERY: u64 = 100;
+
+    /// For `steps` of the plan, with `switches` base-switch holds between them.
+    fn new(steps: &[&PlanStep], switches: usize, cfg: &SimConfig) -> SimProgress {
+        let simulated_s: f64 = steps
+            .iter()
+            .map(|s| match (s.samples.first(), s.samples.last()) {
+                (Some(a), Some(b)) => b.t - a.t + cfg.settle_s,
+                _ => 0.0,
+            })
+            .sum::<f64>()
+            + switches as f64 * SWITCH_HOLD_S;
+        let bar = ProgressBar::new((simulated_s / cfg.dt).ceil() as u64);
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{bar:30} {pos}/{len} physics steps, step {msg} [{elapsed_precise}, {eta} left]",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        SimProgress { bar, pending: 0 }
+    }
+
+    fn step(&mut self) {
+        self.pending += 1;
+        if self.pending == Self::EVERY {
+            self.bar.inc(Self::EVERY);
+            self.pending = 0;
+        }
+    }
+
+    /// `f`'s output to stdout without the bar drawn through it.
+    fn print(&self, f: impl FnOnce()) {
+        self.bar.suspend(f);
+    }
 }
 
 pub fn run(
@@ -443,7 +493,10 @@ pub fn run(
     rec.trees = trees;
     // A whole climb is one physics run; single steps (or a selection) start afresh each.
     let mut switches = None;
-    if plan.climb.is_some() && steps.len() == plan.steps.len() {
+    let whole_climb = plan.climb.is_some() && steps.len() == plan.steps.len();
+    let mut progress =
+        SimProgress::new(&steps, if whole_climb { steps.len() - 1 } else { 0 }, &cfg);
+    if whole_climb {
         let climb = run_climb(
             &world,
             &robot,
@@ -453,6 +506,7 @@ pub fn run(
             &mut rec,
             &interrupt,
             json_out,
+            &mut progress,
         )?;
         reports = climb.steps;
         switches = Some(climb.switches);
@@ -476,6 +530,7 @@ pub fn run(
                 })
                 .collect();
             rec.step_start(index, step, gait, &path);
+            progress.bar.set_message(step.id.clone());
             let mut sim_step = 0u64;
             let report = verify_step(
                 &robot,
@@ -489,6 +544,7 @@ pub fn run(
                 &mut |f| {
                     sim_step += 1;
                     rec.frame(f, &step.id, sim_step, &robot, base, &base_frame);
+                    progress.step();
                 },
             )
             .with_context(|| format!("step \"{}\": cannot simulate", step.id))?;
@@ -498,11 +554,12 @@ pub fn run(
                 break;
             }
             if !json_out {
-                print_report(&report);
+                progress.print(|| print_report(&report));
             }
             reports.push(report);
         }
     }
+    progress.bar.finish_and_clear();
     let interrupted = interrupt.load(Ordering::SeqCst);
     let pass = !interrupted
         && reports.len() == ids.len()
