@@ -257,7 +257,6 @@ fn planner_verdict<'a>(
 /// A climb plan as one physics run ([`verify_climb`]): the recording's time and `/tf` run on
 /// across base switches, and every `/climb/step` mark names the holding gripper and foothold.
 #[allow(clippy::too_many_arguments)]
-#[allow(clippy::too_many_arguments)]
 fn run_climb(
     world: &World,
     robot: &Robot,
