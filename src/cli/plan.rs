@@ -2,8 +2,10 @@
 
 use std::path::Path;
 use std::process::ExitCode;
+use std::time::Duration;
 
 use anyhow::{Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::json;
@@ -117,6 +119,7 @@ pub fn plan_all(
 ) -> Result<Vec<StepPlan>, PlanError> {
     let mut out: Vec<StepPlan> = Vec::new();
     for (k, r) in sel.reqs.iter().enumerate() {
+        let spinner = Spinner::new(&r.id, opts.space);
         let mut r = r.clone();
         if sel.climb.is_some() {
             r.start_q = out
@@ -126,10 +129,15 @@ pub fn plan_all(
         }
         let p = match plan_step(robot, world, &r, opts, &mut step_rng(seed, k)) {
             Err(PlanError::NoPath { .. }) if opts.space == SpaceKind::Task => {
-                eprintln!(
-                    "warning: step {}: no path found in task space; planning in joint space",
-                    r.id
-                );
+                spinner.0.suspend(|| {
+                    eprintln!(
+                        "warning: step {}: no path found in task space; planning in joint space",
+                        r.id
+                    )
+                });
+                spinner
+                    .0
+                    .set_message(Spinner::message(&r.id, SpaceKind::Joint));
                 let joint = PlanOptions {
                     space: SpaceKind::Joint,
                     ..*opts
@@ -141,17 +149,51 @@ pub fn plan_all(
         let requested = opts.retreat_dx.hypot(opts.retreat_dz);
         for (what, used) in [("retreat", p.retreat_m), ("approach", p.approach_m)] {
             if used < requested {
-                eprintln!(
-                    "warning: step {}: the {:.0} mm straight {what} is blocked; {:.0} mm used",
-                    r.id,
-                    requested * 1e3,
-                    used * 1e3
-                );
+                spinner.0.suspend(|| {
+                    eprintln!(
+                        "warning: step {}: the {:.0} mm straight {what} is blocked; {:.0} mm used",
+                        r.id,
+                        requested * 1e3,
+                        used * 1e3
+                    )
+                });
             }
         }
         out.push(p);
     }
     Ok(out)
+}
+
+/// A spinner on stderr while a step is planned (drawn only on a terminal): a hard step can
+/// search for seconds, up to `--time-limit`, before it is found or given up. Cleared when
+/// dropped, also on an early return.
+struct Spinner(ProgressBar);
+
+impl Spinner {
+    fn new(id: &str, space: SpaceKind) -> Spinner {
+        let bar = ProgressBar::new_spinner();
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} planning {msg} [{elapsed}]")
+                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+        );
+        bar.set_message(Spinner::message(id, space));
+        bar.enable_steady_tick(Duration::from_millis(100));
+        Spinner(bar)
+    }
+
+    fn message(id: &str, space: SpaceKind) -> String {
+        let space = match space {
+            SpaceKind::Task => "task",
+            SpaceKind::Joint => "joint",
+        };
+        format!("step {id} in {space} space")
+    }
+}
+
+impl Drop for Spinner {
+    fn drop(&mut self) {
+        self.0.finish_and_clear();
+    }
 }
 
 pub fn plan_file(
