@@ -115,45 +115,31 @@ fn verify_of_a_hand_made_plan_through_a_pole_fails_with_exit_1_and_bad_plans_exi
     std::fs::write(dir.path().join("bad.json"), &text[..text.len() / 2]).unwrap();
     let out = trussclimb(&["verify", "paper-5d", "--plan", "bad.json"], dir.path());
     assert_eq!(out.status.code(), Some(2));
+    // Each edited plan is bad input (exit 2), and stderr says why.
+    let bad = |plan: &serde_json::Value, why: &str| {
+        std::fs::write(dir.path().join("edited.json"), plan.to_string()).unwrap();
+        let out = trussclimb(&["verify", "paper-5d", "--plan", "edited.json"], dir.path());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{why}: {stderr}");
+        assert!(stderr.contains(why), "{why}: {stderr}");
+    };
     let mut nan = v.clone();
     nan["steps"][0]["samples"][3]["q"][0] = serde_json::json!("NaN");
-    std::fs::write(
-        dir.path().join("nan.json"),
-        serde_json::to_string(&nan).unwrap(),
-    )
-    .unwrap();
-    let out = trussclimb(&["verify", "paper-5d", "--plan", "nan.json"], dir.path());
-    assert_eq!(out.status.code(), Some(2));
+    bad(&nan, "not a valid trussclimb.plan/1 plan");
     // A first sample off the from-foothold: the simulation would start where the robot
     // never was (it ran, and passed where it met no pole).
     let mut off = v.clone();
     let q0: Vec<f64> = serde_json::from_value(off["steps"][0]["samples"][0]["q"].clone()).unwrap();
     off["steps"][0]["samples"][0]["q"] =
         serde_json::json!(q0.iter().map(|x| x + 0.2).collect::<Vec<_>>());
-    std::fs::write(
-        dir.path().join("off.json"),
-        serde_json::to_string(&off).unwrap(),
-    )
-    .unwrap();
-    let out = trussclimb(&["verify", "paper-5d", "--plan", "off.json"], dir.path());
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("does not start holding its from-foothold")
-    );
+    bad(&off, "does not start holding its from-foothold");
     // A last sample past the longest step simulated (its step count overflowed before and
     // the motion went unsimulated): bad input, whatever the size.
     for t in [1e6, 1e300] {
         let mut long = v.clone();
         let last = long["steps"][0]["samples"].as_array().unwrap().len() - 1;
         long["steps"][0]["samples"][last]["t"] = serde_json::json!(t);
-        std::fs::write(
-            dir.path().join("long.json"),
-            serde_json::to_string(&long).unwrap(),
-        )
-        .unwrap();
-        let out = trussclimb(&["verify", "paper-5d", "--plan", "long.json"], dir.path());
-        assert_eq!(out.status.code(), Some(2), "t = {t}");
-        assert!(String::from_utf8_lossy(&out.stderr).contains("at most 3600 s"));
+        bad(&long, "at most 3600 s");
     }
 }
 
