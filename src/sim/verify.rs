@@ -432,7 +432,13 @@ pub fn check_start(
     cfg: &SimConfig,
 ) -> Result<(), SimError> {
     let first = step.samples.first().ok_or(SimError::Samples)?;
-    if first.q.len() != robot.joints.len() || first.q.iter().any(|v| !v.is_finite()) {
+    if first.q.len() != robot.joints.len() {
+        return Err(SimError::Dimension {
+            expected: robot.joints.len(),
+            got: first.q.len(),
+        });
+    }
+    if first.q.iter().any(|v| !v.is_finite()) {
         return Err(SimError::NotFinite);
     }
     let from = step.from_pose.to_isometry().ok_or(SimError::NotFinite)?;
