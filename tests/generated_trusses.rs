@@ -12,7 +12,8 @@
 //! the planner finds a plan for nearly every feasible step.
 //!
 //! `GENERATED_TRUSSES=30 GENERATED_TRUSSES_DIR=/tmp/gen cargo test --release --test
-//! generated_trusses -- --nocapture` runs a larger sweep and keeps its worlds.
+//! generated_trusses -- --nocapture` runs a larger sweep and keeps its worlds;
+//! `GENERATED_TRUSSES_SEED=N` draws other worlds than CI's (N = 0, the default).
 
 use std::path::Path;
 use std::process::Command;
@@ -256,14 +257,24 @@ struct Tally {
     no_plan: usize,
 }
 
+/// A number from the environment variable `name`, or `default` when it is unset or malformed.
+fn env_number<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// Offset of every world generator's seed (`GENERATED_TRUSSES_SEED`; 0 in CI).
+fn seed_offset() -> u64 {
+    env_number("GENERATED_TRUSSES_SEED", 0u64).wrapping_mul(1000)
+}
+
 /// Worlds per robot (and base) from `GENERATED_TRUSSES`, and the directory for them:
 /// `GENERATED_TRUSSES_DIR` keeps the worlds (and recordings) there to look at, else a
 /// temporary one (kept alive by the returned guard).
 fn settings() -> (usize, tempfile::TempDir, std::path::PathBuf) {
-    let count = std::env::var("GENERATED_TRUSSES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(WORLDS);
+    let count = env_number("GENERATED_TRUSSES", WORLDS);
     let tmp = tempfile::tempdir().unwrap();
     let dir =
         std::env::var_os("GENERATED_TRUSSES_DIR").map_or(tmp.path().to_path_buf(), Into::into);
@@ -323,7 +334,7 @@ fn verify_into(tally: &mut Tally, path: &Path, extra: &[&str]) {
 fn sweep(robot_name: &str, base: Gripper, worlds: usize, dir: &Path) -> Tally {
     let robot = Robot::builtin(robot_name).unwrap();
     let seed = 10 * robot.dof() as u64 + (base == Gripper::G2) as u64;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed + seed_offset());
     let mut tally = Tally::default();
     let mut drawn = 0;
     while tally.verified < worlds {
@@ -367,7 +378,7 @@ fn generated_climbs_plan_and_pass_physics() {
     let (climbs, _tmp, dir) = settings();
     for robot_name in ["climbot5d", "climbot6d"] {
         let robot = Robot::builtin(robot_name).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(100 + robot.dof() as u64);
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + robot.dof() as u64 + seed_offset());
         let mut tally = Tally::default();
         let (mut drawn, mut colliding) = (0, 0);
         while tally.verified < climbs {

@@ -3,18 +3,8 @@
 //! which groups a moving joint joins directly (the self-contact filter of DESIGN.md).
 
 use super::SimError;
-use nalgebra::{Isometry3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
-
-/// A URDF `<origin>` as an isometry: translation, then fixed-axis roll-pitch-yaw
-/// R = Rz(yaw) Ry(pitch) Rx(roll) (the URDF convention).
-pub fn origin_to_isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
-    let [x, y, z] = pose.xyz.0;
-    let [r, p, yaw] = pose.rpy.0;
-    Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_rotation_matrix(&Rotation3::from_euler_angles(r, p, yaw)),
-    )
-}
+use crate::robot::capsule::isometry_from_urdf;
+use nalgebra::{Isometry3, Unit, UnitQuaternion, Vector3};
 
 /// The URDF tree at q = 0.
 pub struct UrdfTree {
@@ -64,7 +54,7 @@ impl UrdfTree {
         for i in 0..n {
             let (mut frame, mut link, mut hops) = (Isometry3::identity(), i, 0);
             while let Some((p, j)) = parent[link] {
-                frame = origin_to_isometry(&urdf.joints[j].origin) * frame;
+                frame = isometry_from_urdf(&urdf.joints[j].origin) * frame;
                 link = p;
                 hops += 1;
                 if hops > n {
@@ -174,7 +164,7 @@ impl LinkChain {
                     )));
                 }
             };
-            joints.push((origin_to_isometry(&j.origin), moving));
+            joints.push((isometry_from_urdf(&j.origin), moving));
             at = parent;
         }
         joints.reverse();
