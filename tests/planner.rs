@@ -271,6 +271,55 @@ fn a_blocked_retreat_falls_back_to_a_shorter_one() {
     );
 }
 
+/// Where the straight retreat is blocked but one turned toward the pole's axis is free at
+/// full length (a generated truss, `tests/data/tilted_retreat.toml`), the plan takes that
+/// one: by FK, the swing gripper's samples up to 80 mm from the foothold lie on the turned
+/// line, in the foothold's frame, along the same pole direction (a 5-DoF state, eq. 13).
+#[test]
+fn a_blocked_straight_retreat_turns_toward_the_pole_before_it_shortens() {
+    let (w, r) = load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/tilted_retreat.toml"
+    ));
+    let req = &requests(&w)[0];
+    let p = plan_step(
+        &r,
+        &w,
+        req,
+        &PlanOptions::default(),
+        &mut ChaCha8Rng::seed_from_u64(1),
+    )
+    .unwrap();
+    assert_eq!(p.retreat_m, 0.08);
+    assert_ne!(p.retreat_tilt_deg, 0.0);
+    let tilt = p.retreat_tilt_deg.to_radians();
+    let dir = nalgebra::Vector3::new(tilt.sin(), 0.0, tilt.cos());
+    let to_foothold = w.footholds[req.from].frame.inverse() * w.footholds[req.base_foothold].frame;
+    let mut farthest: f64 = 0.0;
+    for s in &p.step.samples {
+        let g = to_foothold * r.swing_pose(req.base, &s.q);
+        let d = g.translation.vector;
+        if d.norm() >= 0.0795 {
+            break; // the retreat's end: the search's path starts here
+        }
+        let off_line = (d - dir * d.dot(&dir)).norm();
+        assert!(
+            off_line < 2e-3,
+            "t = {}: {off_line} m off the turned line",
+            s.t
+        );
+        let x = nalgebra::Vector3::x();
+        let turned = (g.rotation * x).angle(&x);
+        assert!(
+            turned < 5e-3,
+            "t = {}: the pole axis turned {turned} rad",
+            s.t
+        );
+        farthest = farthest.max(d.norm());
+    }
+    assert!(farthest > 0.07, "the samples left the line at {farthest} m");
+}
+
 /// Shortcut and spline never swing the gripper farther than the path they replace, by the
 /// executed arc (joint segments followed at 0.1 rad), on every step of both paper worlds.
 #[test]

@@ -147,11 +147,19 @@ pub fn plan_all(
             p => p?,
         };
         let requested = opts.retreat_dx.hypot(opts.retreat_dz);
-        for (what, used) in [("retreat", p.retreat_m), ("approach", p.approach_m)] {
-            if used < requested {
+        for (what, used, tilt) in [
+            ("retreat", p.retreat_m, p.retreat_tilt_deg),
+            ("approach", p.approach_m, p.approach_tilt_deg),
+        ] {
+            if used < requested || tilt != 0.0 {
+                let turned = if tilt != 0.0 {
+                    format!(", turned {tilt:+.0}° toward the pole's axis")
+                } else {
+                    String::new()
+                };
                 spinner.0.suspend(|| {
                     eprintln!(
-                        "warning: step {}: the {:.0} mm straight {what} is blocked; {:.0} mm used",
+                        "warning: step {}: the {:.0} mm straight {what} is blocked; {:.0} mm used{turned}",
                         r.id,
                         requested * 1e3,
                         used * 1e3
@@ -230,6 +238,8 @@ pub fn summary_json(p: &StepPlan, gait: &str) -> serde_json::Value {
         "space": p.space,
         "retreat_m": p.retreat_m,
         "approach_m": p.approach_m,
+        "retreat_tilt_deg": p.retreat_tilt_deg,
+        "approach_tilt_deg": p.approach_tilt_deg,
         "motion": p.motion,
     })
 }

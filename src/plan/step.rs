@@ -5,7 +5,7 @@
 
 use std::time::{Duration, Instant};
 
-use nalgebra::{Isometry3, Translation3, Vector3};
+use nalgebra::{Isometry3, Rotation3, Translation3, Vector3};
 use rand::Rng;
 
 use super::birrt::{self, BiRrtConfig, BiRrtFailure, BiRrtStats};
@@ -148,6 +148,10 @@ pub struct StepPlan {
     /// shorter one where it was blocked (`OFFSET_FRACTIONS`).
     pub retreat_m: f64,
     pub approach_m: f64,
+    /// Their directions' turn toward the pole's axis from the requested one, degrees
+    /// (`OFFSET_TILTS_DEG`; 0 unless that direction was blocked).
+    pub retreat_tilt_deg: f64,
+    pub approach_tilt_deg: f64,
     /// World positions of the swing gripper along the executed plan.
     pub path_world: Vec<Vector3<f64>>,
     /// World positions of the start and goal trees' edges (swing gripper, parent → child).
@@ -182,34 +186,63 @@ fn hit_text(robot: &Robot, world: &World, hit: &Option<Hit>) -> String {
     }
 }
 
-/// The offset pose (eq. 5–6) of `at` by `fraction` of `offset`.
-fn offset_target(at: &State, offset: &Isometry3<f64>, fraction: f64) -> Isometry3<f64> {
-    let d = offset.translation.vector * fraction;
+/// The offset pose (eq. 5–6) of `at` by `fraction` of `offset`, its direction turned by
+/// `tilt_deg` about the gripper's y axis (from z toward x, along the pole).
+fn offset_target(
+    at: &State,
+    offset: &Isometry3<f64>,
+    fraction: f64,
+    tilt_deg: f64,
+) -> Isometry3<f64> {
+    let tilt = Rotation3::from_axis_angle(&Vector3::y_axis(), tilt_deg.to_radians());
+    let d = tilt * offset.translation.vector * fraction;
     Isometry3::from_parts(Translation3::from(at.p), at.rot) * Translation3::from(d)
 }
 
 /// The straight pre/post-process segment from the foothold state to its offset pose
-/// (eq. 5–7), validated like any edge, at the longest of `OFFSET_FRACTIONS` that is free.
+/// (eq. 5–7), validated like any edge: the longest of `OFFSET_FRACTIONS` that is free, in
+/// the first direction of `OFFSET_TILTS_DEG` that is free at that length.
 fn offset_segment(motion: &mut Motion<'_>, at: &State, offset: &Isometry3<f64>) -> Option<Offset> {
-    OFFSET_FRACTIONS.iter().find_map(|&f| {
+    let tries = OFFSET_FRACTIONS
+        .iter()
+        .flat_map(|&f| OFFSET_TILTS_DEG.iter().map(move |&t| (f, t)));
+    tries.into_iter().find_map(|(f, tilt_deg)| {
         if f == 0.0 {
-            return Some((*at, vec![at.q], 0.0)); // no offset: IK would only add rounding
+            // No offset: IK would only add rounding.
+            return (tilt_deg == 0.0).then(|| Offset {
+                state: *at,
+                waypoints: vec![at.q],
+                length_m: 0.0,
+                tilt_deg,
+            });
         }
-        let frame = offset_target(at, offset, f);
+        let frame = offset_target(at, offset, f, tilt_deg);
         let t = Target::Pose {
             p: frame.translation.vector,
             n: nalgebra::Unit::new_unchecked(frame.rotation * Vector3::x()),
             rot: Some(frame.rotation),
         };
-        let mut w = vec![at.q];
-        let end = motion.edge(at, &t, &mut w)?;
-        Some((end, w, offset.translation.vector.norm() * f))
+        let mut waypoints = vec![at.q];
+        let state = motion.edge(at, &t, &mut waypoints)?;
+        Some(Offset {
+            state,
+            waypoints,
+            length_m: offset.translation.vector.norm() * f,
+            tilt_deg,
+        })
     })
 }
 
-/// A retreat or approach: the offset state, the waypoints from the foothold to it, and its
-/// length (m).
-type Offset = (State, Vec<[f64; MAX_DOF]>, f64);
+/// A retreat or approach (eq. 5–7): the offset state, the waypoints from the foothold to it.
+#[derive(Clone)]
+struct Offset {
+    state: State,
+    waypoints: Vec<[f64; MAX_DOF]>,
+    /// Its length (m).
+    length_m: f64,
+    /// Its direction's turn from the requested one toward the pole's axis (degrees).
+    tilt_deg: f64,
+}
 
 /// Fractions of the requested retreat/approach tried in turn. Where the full straight offset
 /// is blocked (a folded arm, the workspace's edge, or a pole within Δz of the gripper), a
@@ -218,6 +251,15 @@ type Offset = (State, Vec<[f64; MAX_DOF]>, f64);
 /// motion, the swing gripper against its own pole included, so a shorter offset is no less
 /// safe; it only gives the search less of a head start (the paper's reason for eq. 5–7).
 const OFFSET_FRACTIONS: [f64; 4] = [1.0, 0.5, 0.25, 0.0];
+
+/// Directions tried at each length of `OFFSET_FRACTIONS`: the requested one, then turned
+/// toward either end of the pole (about the gripper's y axis). A gripper leaves its pole
+/// along any direction in its x–z half-plane: z comes out of the jaw, x slides along the
+/// pole, and only y runs the fingers into it. A tree rooted at the foothold itself rarely
+/// grows (its random extensions run the jaw into the pole): on a `GENERATED_TRUSSES_SEED=7`
+/// sweep the 4 steps of 80 that found no path all had one tree stuck at 1–7 nodes, 3 of them
+/// behind blocked or shortened retreats.
+const OFFSET_TILTS_DEG: [f64; 5] = [0.0, 30.0, -30.0, 60.0, -60.0];
 
 /// Every IK branch at the two footholds (end 0: initial, end 1: target), whether it is
 /// collision-free, and its retreat (end 0) or approach (end 1), each checked or planned when
@@ -248,18 +290,10 @@ impl Offsets {
             .as_ref()
     }
 
-    /// The length of a branch's offset already planned free by [`Self::get`].
-    fn length(&self, k: usize, i: usize) -> f64 {
+    /// The offset of a branch already planned free by [`Self::get`].
+    fn planned(&self, k: usize, i: usize) -> &Offset {
         match &self.segments[k][i] {
-            Some(Some((_, _, l))) => *l,
-            _ => unreachable!("a branch pair is planned only after both of its offsets"),
-        }
-    }
-
-    /// The waypoints of a branch already planned free by [`Self::get`].
-    fn waypoints(&self, k: usize, i: usize) -> &[[f64; MAX_DOF]] {
-        match &self.segments[k][i] {
-            Some(Some((_, w, _))) => w,
+            Some(Some(o)) => o,
             _ => unreachable!("a branch pair is planned only after both of its offsets"),
         }
     }
@@ -507,8 +541,8 @@ pub fn plan_step<R: Rng>(
     let mut retries = 0;
     for (i, j, _, _) in attempts {
         let (Some(start), Some(goal)) = (
-            offsets.get(&mut motion, 0, *i).map(|o| o.0),
-            offsets.get(&mut motion, 1, *j).map(|o| o.0),
+            offsets.get(&mut motion, 0, *i).map(|o| o.state),
+            offsets.get(&mut motion, 1, *j).map(|o| o.state),
         ) else {
             continue;
         };
@@ -580,9 +614,9 @@ pub fn plan_step<R: Rng>(
         smoothed_length_m,
     } = smoothed;
     // Splice P → P′, the middle, Q′ → Q.
-    let mut path: Vec<[f64; MAX_DOF]> = offsets.waypoints(0, i).to_vec();
+    let mut path: Vec<[f64; MAX_DOF]> = offsets.planned(0, i).waypoints.clone();
     path.extend(middle.iter().skip(1));
-    path.extend(offsets.waypoints(1, j).iter().rev().skip(1));
+    path.extend(offsets.planned(1, j).waypoints.iter().rev().skip(1));
 
     // Time parameterisation with the URDF velocity limits and the acceleration limit.
     let jp: Vec<Vec<f64>> = path.iter().map(|q| q[..dof].to_vec()).collect();
@@ -659,8 +693,10 @@ pub fn plan_step<R: Rng>(
         smoothed_length_m,
         smoothing_time_s,
         space: opts.space,
-        retreat_m: offsets.length(0, i),
-        approach_m: offsets.length(1, j),
+        retreat_m: offsets.planned(0, i).length_m,
+        approach_m: offsets.planned(1, j).length_m,
+        retreat_tilt_deg: offsets.planned(0, i).tilt_deg,
+        approach_tilt_deg: offsets.planned(1, j).tilt_deg,
         path_world,
         tree_edges_world,
     })
