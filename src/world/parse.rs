@@ -86,15 +86,26 @@ struct Ident {
 struct Source<'a> {
     text: &'a str,
     path: &'a str,
+    /// Byte offset of every newline, ascending: a line lookup is a binary search, not a
+    /// scan of the text (one per item made parsing quadratic: 504 poles took 220 M
+    /// instructions, half of a `verify`).
+    newlines: Vec<usize>,
 }
 
-impl Source<'_> {
+impl<'a> Source<'a> {
+    fn new(text: &'a str, path: &'a str) -> Source<'a> {
+        let newlines = text.match_indices('\n').map(|(i, _)| i).collect();
+        Source {
+            text,
+            path,
+            newlines,
+        }
+    }
+
+    /// The 1-based line of byte `offset`.
     fn line(&self, offset: usize) -> usize {
         let end = offset.min(self.text.len());
-        1 + self.text.as_bytes()[..end]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
+        1 + self.newlines.partition_point(|&i| i < end)
     }
 
     fn error(&self, span: Range<usize>, item: &str, message: String) -> WorldError {
@@ -156,7 +167,7 @@ fn item_spans(text: &str) -> Vec<(Range<usize>, String)> {
 }
 
 pub(super) fn parse(text: &str, path: &str, base_dir: &Path) -> Result<World, WorldError> {
-    let src = Source { text, path };
+    let src = Source::new(text, path);
     if let Err(e) = text.parse::<toml::Table>() {
         let mut err = src.toml_error(&e, &[]);
         err.message = format!("TOML syntax: {}", err.message);
@@ -520,4 +531,22 @@ fn climbs(
         });
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Source;
+
+    /// The binary search agrees with counting newlines from the start, at every offset
+    /// (newlines included, and past the end).
+    #[test]
+    fn line_of_an_offset_is_one_plus_the_newlines_before_it() {
+        let text = "a = 1\n\n[[poles]]\nid = \"A\"\r\n\nlast";
+        let src = Source::new(text, "t.toml");
+        for offset in 0..text.len() + 3 {
+            let end = offset.min(text.len());
+            let counted = 1 + text[..end].matches('\n').count();
+            assert_eq!(src.line(offset), counted, "offset {offset}");
+        }
+    }
 }
