@@ -5,14 +5,16 @@
 //! Elsewhere a lower bound stands in: the pair's last value minus how far its shapes can have
 //! moved since, or the AABB gap; and a pair that has barely moved since its last exact query
 //! gets that distance minus the motion (temporal coherence, within a tolerance). A body's
-//! clusters beyond the margin are bounded as one, so each query looks only at the few
-//! within it.
+//! clusters beyond the margin wait in a queue ordered by when their bound can next fall to
+//! it, so each query looks only at the few within it and the few that come due.
 
 use rapier3d::parry::bounding_volume::Aabb;
 use rapier3d::parry::query;
 use rapier3d::prelude::*;
 use serde::Serialize;
 use std::cell::RefCell;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
 
 /// One collider pair to measure: robot collider `a` (of body `body_a`) against a pole (index
 /// into the model's poles, reported as `pole_id`) or robot collider `b` (of body `body_b`).
@@ -77,6 +79,39 @@ const UNKNOWN: Last = Last {
     travel: 0.0,
 };
 
+/// A cluster beyond the margin: its last value plus its group's travel at that moment. Its
+/// bound now is `key` minus the group's travel now, so the smallest key is the next to fall
+/// to the margin and, less the travel, the bound of every queued cluster.
+#[derive(Clone, Copy)]
+struct Due {
+    key: f64,
+    cluster: usize,
+}
+
+impl PartialEq for Due {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Due {}
+
+impl PartialOrd for Due {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// Reversed, so that `BinaryHeap` (a max-heap) pops the smallest key first.
+impl Ord for Due {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other
+            .key
+            .total_cmp(&self.key)
+            .then(other.cluster.cmp(&self.cluster))
+    }
+}
+
 /// Per-query scratch, kept to avoid allocations, and the per-pair caches.
 #[derive(Default)]
 struct State {
@@ -86,11 +121,12 @@ struct State {
     body_previous: Vec<Pose>,
     body_travel: Vec<f64>,
     cluster_last: Vec<Last>,
-    /// Per group: the clusters looked at each query, and the bound of the others.
+    /// Per group: the clusters looked at each query (sorted), and the others, queued by
+    /// when their bound can fall to the margin.
     group_near: Vec<Vec<usize>>,
-    group_far: Vec<Last>,
-    /// The buffer a group's near list is sorted into.
-    spare_near: Vec<usize>,
+    group_far: Vec<BinaryHeap<Due>>,
+    /// The clusters looked at this query, with whether they come from the queue.
+    looked_at: Vec<(usize, bool)>,
     /// Robot collider world poses and AABBs of this query, made when first needed.
     placed: Vec<Option<(Pose, Aabb)>>,
     exact: Vec<Option<Exact>>,
@@ -225,8 +261,9 @@ impl ClearanceModel {
         let state = State {
             body_travel: vec![0.0; n_bodies],
             cluster_last: vec![UNKNOWN; clusters.len()],
-            group_near: vec![Vec::new(); groups.len()],
-            group_far: vec![UNKNOWN; groups.len()],
+            // Every cluster is looked at by the first query (its last value is unknown).
+            group_near: groups.iter().map(|g| g.range.clone().collect()).collect(),
+            group_far: vec![BinaryHeap::new(); groups.len()],
             exact: vec![None; pairs.len()],
             last: vec![UNKNOWN; pairs.len()],
             run_body: vec![f64::INFINITY; adjacent.len()],
@@ -290,56 +327,55 @@ impl ClearanceModel {
         s.placed.resize(self.robot.len(), None);
         let margin = self.margin as f64;
         let all_travel: f64 = s.body_travel.iter().sum();
-        // Over the clusters looked at and the far bounds of the others.
+        // Over the clusters looked at and the bound of the queued ones.
         let mut min = f64::INFINITY;
+        let mut looked_at = std::mem::take(&mut s.looked_at);
         for (gi, group) in self.groups.iter().enumerate() {
             let travelled = if group.links {
                 all_travel
             } else {
                 s.body_travel[group.body]
             };
-            let far = s.group_far[gi];
-            let far_lb = far.bound - (travelled - far.travel);
-            if far_lb > margin {
-                min = min.min(far_lb);
-                let near = std::mem::take(&mut s.group_near[gi]);
-                for &ci in &near {
-                    min = min.min(self.cluster(ci, false, s));
+            // The clusters within the margin at their last value, and the queued ones whose
+            // bound has fallen to it. Before the queue, every query looked at all of a body's
+            // clusters whenever the nearest one beyond the margin came within it, which was
+            // nearly every query in a large truss (callgrind, verify of paper-5d S1 with
+            // 5104 more poles around it: 69 k instructions per query).
+            looked_at.clear();
+            looked_at.extend(s.group_near[gi].drain(..).map(|ci| (ci, false)));
+            while let Some(due) = s.group_far[gi].peek() {
+                if due.key - travelled > margin {
+                    break;
                 }
-                s.group_near[gi] = near;
-            } else {
-                // Sort the group again into the clusters within the margin, looked at each
-                // query, and the rest, bounded as one until that bound falls to the margin
-                // (callgrind on verify paper-5d S1: 4.3 k instructions per query against 21 k
-                // without groups; any slack above the margin did worse).
-                let was_near = std::mem::take(&mut s.group_near[gi]);
-                let mut near = std::mem::take(&mut s.spare_near);
-                near.clear();
-                let mut far_best = f64::INFINITY;
-                for ci in group.range.clone() {
-                    // `was_near` is sorted: it was filled in this order.
-                    let d = self.cluster(ci, was_near.binary_search(&ci).is_err(), s);
-                    min = min.min(d);
-                    if d <= margin {
-                        near.push(ci);
-                    } else {
-                        far_best = far_best.min(d);
-                    }
+                looked_at.push((due.cluster, true));
+                s.group_far[gi].pop();
+            }
+            let mut near = std::mem::take(&mut s.group_near[gi]);
+            for &(ci, was_far) in &looked_at {
+                let d = self.cluster(ci, was_far, s);
+                min = min.min(d);
+                if d <= margin {
+                    near.push(ci);
+                } else {
+                    s.group_far[gi].push(Due {
+                        key: d + travelled,
+                        cluster: ci,
+                    });
                 }
-                s.group_near[gi] = near;
-                s.spare_near = was_near;
-                s.group_far[gi] = Last {
-                    bound: far_best,
-                    travel: travelled,
-                };
+            }
+            near.sort_unstable();
+            s.group_near[gi] = near;
+            if let Some(due) = s.group_far[gi].peek() {
+                min = min.min(due.key - travelled);
             }
         }
+        s.looked_at = looked_at;
         min
     }
 
     /// The minima per body and per pole over the queries since [`Self::reset_minima`]. A
-    /// cluster bounded with its group's far bound since its last value was above the margin
-    /// all that time, and above that value minus the travel since.
+    /// queued cluster (beyond the margin at its last value) was above the margin all the time
+    /// since, and above that value minus the travel since.
     pub fn run_minima(&self) -> RunClearance {
         let s = self.state.borrow();
         let mut out = RunClearance {
@@ -377,9 +413,9 @@ impl ClearanceModel {
     /// The value of cluster `ci`: its last value minus the travel since, when that is neither
     /// a possible contact nor a possible new minimum of the run, else the minimum over its
     /// pairs (each bounded the same way before an AABB gap or an exact query). Folded into
-    /// the run minima; for a cluster `was_far` (bounded with its group's far bound since its
-    /// last value), so is the bound it has now, which held all that time, kept at the margin
-    /// (which that far bound exceeded) so that exact minima below it stay exact.
+    /// the run minima; for a cluster `was_far` (queued since its last value), so is the bound
+    /// it has now, which held all that time, kept at the margin (which it exceeded while
+    /// queued) so that exact minima below it stay exact.
     fn cluster(&self, ci: usize, was_far: bool, s: &mut State) -> f64 {
         let cluster = &self.clusters[ci];
         let margin = self.margin as f64;
@@ -613,7 +649,7 @@ mod tests {
     fn lazy_clearance_bounds_each_step_and_has_the_run_minima_of_brute_force_on_a_smooth_path() {
         // 1 ms steps of a ~0.3 m/s sweep with a turn of 0.8 rad/s.
         let n = 4000;
-        let exact = against_brute_force(n, |i| {
+        let exact = against_brute_force(n, 0, |i| {
             let u = i as f32 / n as f32;
             Pose::new(
                 Vector::new(0.2 * (3.0 * u).sin() + 0.1 * u, 0.05 + 0.15 * u, 0.02),
@@ -649,13 +685,44 @@ mod tests {
                 pose
             })
             .collect();
-        against_brute_force(walk.len(), |i| walk[i]);
+        against_brute_force(walk.len(), 0, |i| walk[i]);
     }
 
-    /// Runs the model over body 1 at `body1_at(i)` (body 0 fixed) and checks each step's
-    /// minimum and the run minima so far against brute-force exact distances; the number of
-    /// exact queries it made.
-    fn against_brute_force(n: usize, body1_at: impl Fn(usize) -> Pose) -> usize {
+    /// The same walk among 60 more poles, near and far: the queue of clusters beyond the
+    /// margin brings each back in time.
+    #[test]
+    fn lazy_clearance_among_many_poles_has_the_run_minima_of_brute_force() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut pose = Pose::IDENTITY;
+        let walk: Vec<Pose> = (0..2000)
+            .map(|_| {
+                let jump = rng.gen_bool(0.01);
+                let step = if jump { 0.3 } else { 0.003 };
+                let dp = Vector::new(
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                ) * step;
+                let t = (pose.translation + dp).clamp(Vector::splat(-0.4), Vector::splat(0.4));
+                pose = Pose::from_parts(
+                    t,
+                    Pose::new(Vector::ZERO, dp * 3.0).rotation * pose.rotation,
+                );
+                pose
+            })
+            .collect();
+        against_brute_force(walk.len(), 60, |i| walk[i]);
+    }
+
+    /// Runs the model over body 1 at `body1_at(i)` (body 0 fixed), with `extra_poles` more
+    /// thin boxes scattered over 2 m, and checks each step's minimum and the run minima so
+    /// far against brute-force exact distances; the number of exact queries it made.
+    fn against_brute_force(
+        n: usize,
+        extra_poles: usize,
+        body1_at: impl Fn(usize) -> Pose,
+    ) -> usize {
         // Balls and boxes, whose parry distances are exact to a few µm (GJK on a cylinder is
         // only to ~0.3 mm in f32): body 1, a ball and a box off its body origin, moves past body 0,
         // through contact, and past a near and a far pole.
@@ -672,7 +739,7 @@ mod tests {
                 Pose::new(Vector::new(-0.06, 0.02, 0.0), Vector::new(0.0, 0.0, 0.5)),
             ),
         ];
-        let poles = vec![
+        let mut poles = vec![
             (
                 0,
                 SharedShape::cuboid(1.0, 0.03, 0.03),
@@ -684,6 +751,24 @@ mod tests {
                 Pose::new(Vector::new(0.6, 0.0, 0.1), Vector::new(0.3, 0.0, 0.2)),
             ),
         ];
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(9);
+        for k in 0..extra_poles {
+            use rand::Rng;
+            let mut v = |r: f32| {
+                Vector::new(
+                    rng.gen_range(-r..r),
+                    rng.gen_range(-r..r),
+                    rng.gen_range(-r..r),
+                )
+            };
+            let (at, turn) = (v(1.0), v(3.0));
+            poles.push((
+                2 + k,
+                SharedShape::cuboid(0.3, 0.01, 0.01),
+                Pose::new(at, turn),
+            ));
+        }
+        let n_poles = poles.len();
         let adjacent = vec![vec![true, false], vec![false, true]];
         let (margin, tol) = (0.05, 2e-4);
         let model = ClearanceModel::new(
@@ -697,14 +782,17 @@ mod tests {
         .with_tolerance(tol);
         let (mut worst_above, mut worst_below, mut far_below_margin) = (0.0f64, 0.0f64, 0);
         // Minima so far per body then per pole: brute force, and the model's.
-        let (mut run_brute, mut run_got) = ([f64::INFINITY; 4], [f64::INFINITY; 4]);
+        let (mut run_brute, mut run_got) = (
+            vec![f64::INFINITY; 2 + n_poles],
+            vec![f64::INFINITY; 2 + n_poles],
+        );
         for i in 0..n {
             let body_poses = [Pose::IDENTITY, body1_at(i)];
             let got = model.compute(body_poses);
             // Brute force: every pair, exact.
             let pose = |k: usize| body_poses[robot[k].0] * robot[k].2;
             let mut per_body = [f64::INFINITY; 2];
-            let mut per_pole = [f64::INFINITY; 2];
+            let mut per_pole = vec![f64::INFINITY; n_poles];
             for (p, (_, s, pp)) in poles.iter().enumerate() {
                 for (k, (body, sk, _)) in robot.iter().enumerate() {
                     let d = signed_distance(&pose(k), &**sk, pp, &**s, 1.0);
@@ -734,7 +822,7 @@ mod tests {
                 run_got[k] = *y;
             }
         }
-        let pair_queries = n * 8;
+        let pair_queries = n * (2 + 2 * n_poles);
         println!(
             "exact queries {} of {pair_queries} pair evaluations; run minima {run_brute:?}, \
              reported {run_got:?}: worst {worst_below:.2e} m below them, {worst_above:.2e} m above",
