@@ -282,14 +282,7 @@ fn a_blocked_straight_retreat_turns_toward_the_pole_before_it_shortens() {
         "/tests/data/tilted_retreat.toml"
     ));
     let req = &requests(&w)[0];
-    let p = plan_step(
-        &r,
-        &w,
-        req,
-        &PlanOptions::default(),
-        &mut ChaCha8Rng::seed_from_u64(1),
-    )
-    .unwrap();
+    let p = plan(&w, &r, req, SpaceKind::Task, 1).unwrap();
     assert_eq!(p.retreat_m, 0.08);
     assert_ne!(p.retreat_tilt_deg, 0.0);
     let tilt = p.retreat_tilt_deg.to_radians();

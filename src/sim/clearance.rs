@@ -659,17 +659,20 @@ mod tests {
         assert!(exact * 4 < n * 8, "{exact}");
     }
 
-    #[test]
-    fn lazy_clearance_bounds_each_step_and_has_the_run_minima_of_brute_force_through_jumps() {
-        // A random walk of body 1 with a jump anywhere in the scene every ~50 queries (as
-        // `set_configuration` teleports the robot), through contact and far from things.
+    /// A random walk of `n` poses from the origin in 2 mm / 0.01 rad steps, kept within the
+    /// box `lo`–`hi`, with a jump of up to 0.4 m / 3 rad at a step with probability `jump`
+    /// (as `set_configuration` teleports the robot).
+    fn random_walk(seed: u64, n: usize, jump: f64, lo: Vector, hi: Vector) -> Vec<Pose> {
         use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut pose = Pose::IDENTITY;
-        let walk: Vec<Pose> = (0..3000)
+        (0..n)
             .map(|_| {
-                let jump = rng.gen_bool(0.02);
-                let (step, turn) = if jump { (0.4, 3.0) } else { (0.002, 0.01) };
+                let (step, turn) = if rng.gen_bool(jump) {
+                    (0.4, 3.0)
+                } else {
+                    (0.002, 0.01)
+                };
                 let mut v = || {
                     Vector::new(
                         rng.gen_range(-1.0..1.0),
@@ -678,40 +681,32 @@ mod tests {
                     )
                 };
                 let (dp, dr) = (v() * step, v() * turn);
-                // Never onto the far pole (x = 0.6), sometimes onto the near one (y = 0.3).
-                let t = (pose.translation + dp)
-                    .clamp(Vector::splat(-0.3), Vector::new(0.45, 0.25, 0.3));
+                let t = (pose.translation + dp).clamp(lo, hi);
                 pose = Pose::from_parts(t, Pose::new(Vector::ZERO, dr).rotation * pose.rotation);
                 pose
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn lazy_clearance_bounds_each_step_and_has_the_run_minima_of_brute_force_through_jumps() {
+        // A jump anywhere in the scene every ~50 queries, through contact and far from things:
+        // never onto the far pole (x = 0.6), sometimes onto the near one (y = 0.3).
+        let walk = random_walk(
+            3,
+            3000,
+            0.02,
+            Vector::splat(-0.3),
+            Vector::new(0.45, 0.25, 0.3),
+        );
         against_brute_force(walk.len(), 0, |i| walk[i]);
     }
 
-    /// The same walk among 60 more poles, near and far: the queue of clusters beyond the
-    /// margin brings each back in time.
+    /// A walk among 60 more poles, near and far: the queue of clusters beyond the margin
+    /// brings each back in time.
     #[test]
     fn lazy_clearance_among_many_poles_has_the_run_minima_of_brute_force() {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let mut pose = Pose::IDENTITY;
-        let walk: Vec<Pose> = (0..2000)
-            .map(|_| {
-                let jump = rng.gen_bool(0.01);
-                let step = if jump { 0.3 } else { 0.003 };
-                let dp = Vector::new(
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(-1.0..1.0),
-                ) * step;
-                let t = (pose.translation + dp).clamp(Vector::splat(-0.4), Vector::splat(0.4));
-                pose = Pose::from_parts(
-                    t,
-                    Pose::new(Vector::ZERO, dp * 3.0).rotation * pose.rotation,
-                );
-                pose
-            })
-            .collect();
+        let walk = random_walk(5, 2000, 0.01, Vector::splat(-0.4), Vector::splat(0.4));
         against_brute_force(walk.len(), 60, |i| walk[i]);
     }
 
