@@ -152,6 +152,9 @@ pub struct BiRrtResult {
 pub struct BiRrtStats {
     pub iterations: u64,
     pub tree_nodes: u64,
+    /// The largest start and goal trees grown (nodes): a tree that stays at a few nodes while
+    /// the other fills the limit has its root hemmed in.
+    pub largest_trees: [u64; 2],
     pub sampling_time_s: f64,
     pub nearest_time_s: f64,
 }
@@ -258,6 +261,7 @@ pub fn plan<R: Rng>(
         let mut joint_path = vec![start.q];
         joint_path.extend_from_slice(&g.scratch);
         stats.tree_nodes = 2;
+        stats.largest_trees = [1, 1];
         return Ok(BiRrtResult {
             vertex_path_index: vec![0, joint_path.len() - 1],
             joint_path,
@@ -269,6 +273,7 @@ pub fn plan<R: Rng>(
     loop {
         let nodes = trees[0].nodes.len() + trees[1].nodes.len();
         stats.tree_nodes = nodes as u64;
+        stats.largest_trees = trees.each_ref().map(|t| t.nodes.len() as u64);
         stats.nearest_time_s = g.nearest_time.as_secs_f64();
         stats.sampling_time_s = sampling.as_secs_f64();
         if nodes >= cfg.max_nodes {
@@ -329,6 +334,7 @@ pub fn plan<R: Rng>(
                         vb.reverse();
                         vertices.extend(vb.into_iter().skip(1));
                         stats.tree_nodes = (ta.nodes.len() + tb.nodes.len()) as u64;
+                        stats.largest_trees = [start_tree, goal_tree].map(|t| t.nodes.len() as u64);
                         stats.nearest_time_s = g.nearest_time.as_secs_f64();
                         stats.sampling_time_s = sampling.as_secs_f64();
                         let edges_of = |t: &Tree| -> Vec<[nalgebra::Vector3<f64>; 2]> {

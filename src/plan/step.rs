@@ -110,8 +110,8 @@ pub enum PlanError {
     #[error(
         "step \"{step}\": no path found ({reason} after {iterations} iterations, {nodes} tree nodes; \
          edge interpolation failed {unreachable}× unreachable, {branch_jumps}× IK branch jump; \
-         {colliding} edges colliding); another --seed, more --max-iterations or the other --space \
-         may find one"
+         {colliding} edges colliding){hemmed_in}; another --seed, more --max-iterations or the \
+         other --space may find one"
     )]
     NoPath {
         step: String,
@@ -121,6 +121,8 @@ pub enum PlanError {
         unreachable: u64,
         branch_jumps: u64,
         colliding: u64,
+        /// Empty, or which end's tree never grew (`hemmed_in`).
+        hemmed_in: String,
     },
     #[error("step \"{step}\": internal error: {message}")]
     Internal { step: String, message: String },
@@ -407,6 +409,9 @@ fn search<R: Rng>(
         };
         total.iterations += stats.iterations;
         total.tree_nodes = stats.tree_nodes;
+        for (largest, now) in total.largest_trees.iter_mut().zip(stats.largest_trees) {
+            *largest = (*largest).max(now);
+        }
         total.sampling_time_s += stats.sampling_time_s;
         total.nearest_time_s += stats.nearest_time_s;
         let r = searched.map_err(|(f, _)| f)?;
@@ -422,6 +427,34 @@ fn search<R: Rng>(
             }
         }
     }
+}
+
+/// A tree that never grew past a tenth of the other, which reached at least 100 nodes, in
+/// any attempt, is named in the no-path error: on generated trusses such a tree (1–45 nodes
+/// against ~500) sat behind a cramped or shortened retreat, where nearly every extension
+/// collides; another seed rarely helps, a look at that foothold does.
+const HEMMED_IN_RATIO: u64 = 10;
+const HEMMED_IN_OTHER: u64 = 100;
+
+/// `"; the … tree never grew past N nodes: …"` for a no-path error whose search was stuck at
+/// one end, else empty.
+fn hemmed_in(world: &World, req: &StepRequest, stats: &BiRrtStats) -> String {
+    let [start, goal] = stats.largest_trees;
+    let ends = [
+        (start, goal, "start", "initial", req.from),
+        (goal, start, "goal", "target", req.to),
+    ];
+    ends.iter()
+        .find(|(mine, other, ..)| *other >= HEMMED_IN_OTHER && *other >= HEMMED_IN_RATIO * *mine)
+        .map(|&(mine, other, tree, end, foothold)| {
+            format!(
+                "; the {tree} tree never grew past {mine} node{} (the other reached {other}): the \
+                 robot is hemmed in at the {end} foothold {:?}",
+                if mine == 1 { "" } else { "s" },
+                world.footholds[foothold].id
+            )
+        })
+        .unwrap_or_default()
 }
 
 /// Plans one step. Deterministic for a given `rng` state.
@@ -604,6 +637,7 @@ pub fn plan_step<R: Rng>(
             unreachable: motion.stats.edges_unreachable,
             branch_jumps: motion.stats.edges_branch_jump,
             colliding: motion.stats.edges_colliding,
+            hemmed_in: hemmed_in(world, req, &total),
         });
     };
     let Smoothed {
@@ -700,4 +734,41 @@ pub fn plan_step<R: Rng>(
         path_world,
         tree_edges_world,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The no-path error names the end whose tree stayed small against a large other one,
+    /// and says nothing where both grew (a narrow passage between them) or neither did.
+    #[test]
+    fn a_no_path_error_names_the_end_whose_tree_never_grew() {
+        let world = World::load("paper-5d").unwrap();
+        let req = StepRequest::from_step(&world.steps[0]);
+        let with = |trees: [u64; 2]| {
+            hemmed_in(
+                &world,
+                &req,
+                &BiRrtStats {
+                    largest_trees: trees,
+                    ..BiRrtStats::default()
+                },
+            )
+        };
+        let from = &world.footholds[req.from].id;
+        let to = &world.footholds[req.to].id;
+        assert_eq!(
+            with([1, 499]),
+            format!(
+                "; the start tree never grew past 1 node (the other reached 499): the robot is \
+                 hemmed in at the initial foothold {from:?}"
+            )
+        );
+        assert!(with([499, 24]).contains("goal tree never grew past 24 nodes"));
+        assert!(with([499, 24]).ends_with(&format!("the target foothold {to:?}")));
+        for balanced in [[250, 249], [76, 429], [3, 20], [1, 1]] {
+            assert_eq!(with(balanced), "", "{balanced:?}");
+        }
+    }
 }
