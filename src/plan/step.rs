@@ -205,13 +205,15 @@ fn offset_target(
 /// (eq. 5–7), validated like any edge: the longest of `OFFSET_FRACTIONS` that is free, in
 /// the first direction of `OFFSET_TILTS_DEG` that is free at that length.
 fn offset_segment(motion: &mut Motion<'_>, at: &State, offset: &Isometry3<f64>) -> Option<Offset> {
-    let tries = OFFSET_FRACTIONS
-        .iter()
-        .flat_map(|&f| OFFSET_TILTS_DEG.iter().map(move |&t| (f, t)));
-    tries.into_iter().find_map(|(f, tilt_deg)| {
+    // At length 0 there is no direction to turn.
+    let mut tries = OFFSET_FRACTIONS.iter().flat_map(|&f| {
+        let tilts: &[f64] = if f == 0.0 { &[0.0] } else { &OFFSET_TILTS_DEG };
+        tilts.iter().map(move |&t| (f, t))
+    });
+    tries.find_map(|(f, tilt_deg)| {
         if f == 0.0 {
             // No offset: IK would only add rounding.
-            return (tilt_deg == 0.0).then(|| Offset {
+            return Some(Offset {
                 state: *at,
                 waypoints: vec![at.q],
                 length_m: 0.0,
