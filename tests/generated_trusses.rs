@@ -11,6 +11,10 @@
 //! physics (zero contacts, zero UNSAFE planner/physics disagreements, target reached); and
 //! the planner finds a plan for nearly every feasible step.
 //!
+//! A second generator builds regular lattice trusses (towers, bridges and roof sections of
+//! 0.45–0.75 m cells with braced faces, members meeting at the nodes) and picks a step on
+//! them as a user would: footholds on the members that the robot reaches by IK.
+//!
 //! `GENERATED_TRUSSES=30 GENERATED_TRUSSES_DIR=/tmp/gen cargo test --release --test
 //! generated_trusses -- --nocapture` runs a larger sweep and keeps its worlds;
 //! `GENERATED_TRUSSES_SEED=N` draws other worlds than CI's (N = 0, the default).
@@ -405,4 +409,234 @@ fn generated_climbs_plan_and_pass_physics() {
             tally.verified
         );
     }
+}
+
+/// One member of a lattice truss.
+struct Member {
+    p0: Vector3<f64>,
+    dir: Unit<Vector3<f64>>,
+    length: f64,
+    /// Roll of a square beam (degrees); `None` for a cylinder.
+    roll_deg: Option<f64>,
+}
+
+/// A regular lattice truss (a tower, bridge or roof section): `dims` cells of side `a` with
+/// columns, rungs and chords along the three axes and one zig-zag brace per outer panel,
+/// turned and shifted at random. Members meet at the nodes as welded tubes do.
+fn lattice(rng: &mut ChaCha8Rng) -> (Vec<Member>, f64) {
+    let a: f64 = rng.gen_range(0.45..0.75);
+    let dims = [[1, 1, 3], [3, 1, 1], [2, 1, 2], [2, 2, 1]][rng.gen_range(0..4)];
+    let size: f64 = rng.gen_range(0.04..0.07);
+    let square_rungs = rng.gen_bool(0.5);
+    let turn = Rotation3::from_scaled_axis(unit(rng).into_inner() * rng.gen_range(0.0..3.1));
+    let shift = Vector3::new(
+        rng.gen_range(-0.5..0.5),
+        rng.gen_range(-0.5..0.5),
+        rng.gen_range(-0.5..0.5),
+    );
+    let place =
+        |n: [i32; 3]| turn * (Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64) * a) + shift;
+    let inside = |n: [i32; 3]| (0..3).all(|k| (0..=dims[k]).contains(&n[k]));
+    let add = |n: [i32; 3], d: [i32; 3]| [n[0] + d[0], n[1] + d[1], n[2] + d[2]];
+    let mut members = Vec::new();
+    let mut push = |from: [i32; 3], to: [i32; 3], square: bool, rng: &mut ChaCha8Rng| {
+        let (p, q) = (place(from), place(to));
+        members.push(Member {
+            p0: p,
+            dir: Unit::new_normalize(q - p),
+            length: (q - p).norm(),
+            roll_deg: square.then(|| [0.0, 15.0, 30.0, 45.0][rng.gen_range(0..4)]),
+        });
+    };
+    let axes = [[1, 0, 0], [0, 1, 0], [0, 0, 1]];
+    for i in 0..=dims[0] {
+        for j in 0..=dims[1] {
+            for k in 0..=dims[2] {
+                let n = [i, j, k];
+                for (w, d) in axes.iter().enumerate() {
+                    if inside(add(n, *d)) {
+                        push(n, add(n, *d), square_rungs && w != 2, rng);
+                    }
+                }
+                // A brace across each outer panel with corner n, zig-zag.
+                for w in 0..3 {
+                    let (u, v) = (axes[(w + 1) % 3], axes[(w + 2) % 3]);
+                    let far = add(add(n, u), v);
+                    if !inside(far) || (n[w] != 0 && n[w] != dims[w]) {
+                        continue;
+                    }
+                    if (i + j + k) % 2 == 0 {
+                        push(n, far, false, rng);
+                    } else {
+                        push(add(n, u), add(n, v), false, rng);
+                    }
+                }
+            }
+        }
+    }
+    (members, size)
+}
+
+/// A foothold on a lattice member: (member, t, γ, flip).
+type Grip = (usize, f64, f64, bool);
+
+fn grip_frame(members: &[Member], &(m, t, gamma, flip): &Grip) -> Isometry3<f64> {
+    let p = &members[m];
+    let n = if flip { -p.dir } else { p.dir };
+    trussclimb::world::grasp_frame(&Point3::from(p.p0 + p.dir.into_inner() * t), &n, gamma)
+}
+
+/// One step on a random lattice truss, as a user would pick it: a random base grip, and a
+/// `from` and a `to` grip 0.2–0.8 m away that the robot can reach (IK) with the grasp γ a user
+/// would choose (face-on on a square beam; for Climbot-5D, whose two grasp axes must lie in
+/// one plane with the base axis, the γ of that plane). `None` when too few are reachable.
+fn lattice_world_text(
+    robot_name: &str,
+    robot: &Robot,
+    base: Gripper,
+    rng: &mut ChaCha8Rng,
+) -> Option<String> {
+    let (members, size) = lattice(rng);
+    let gammas = |m: &Member, rng: &mut ChaCha8Rng| -> Vec<f64> {
+        match m.roll_deg {
+            Some(r) => (0..4).map(|k| (r + 90.0 * k as f64).to_radians()).collect(),
+            None => (0..24)
+                .map(|k| (15.0 * k as f64).to_radians() + rng.gen_range(0.0..0.26))
+                .collect(),
+        }
+    };
+    let b = rng.gen_range(0..members.len());
+    let gb = gammas(&members[b], rng);
+    let base_grip: Grip = (
+        b,
+        rng.gen_range(0.1..members[b].length - 0.1),
+        gb[rng.gen_range(0..gb.len())],
+        rng.gen_bool(0.5),
+    );
+    let base_frame = grip_frame(&members, &base_grip);
+    let mut reachable = Vec::new();
+    let mut sols = trussclimb::robot::IkSolutions::default();
+    for (m, member) in members.iter().enumerate() {
+        let ts = (0..).map(|k| 0.1 + 0.05 * k as f64);
+        for t in ts.take_while(|t| *t < member.length - 0.1) {
+            let p = member.p0 + member.dir.into_inner() * t;
+            let d = (p - base_frame.translation.vector).norm();
+            if !(0.2..0.8).contains(&d) {
+                continue;
+            }
+            for flip in [false, true] {
+                let n = if flip { -member.dir } else { member.dir };
+                let candidates = if robot.dof() == 5 {
+                    // z ⟂ the robot's plane (normal: base z × (p − base)) and ⟂ the pole.
+                    let normal = (base_frame.rotation * Vector3::z())
+                        .cross(&(p - base_frame.translation.vector));
+                    let Some(z) = n.cross(&normal).try_normalize(1e-9) else {
+                        continue;
+                    };
+                    let r0 = grasp_rotation(&n, 0.0);
+                    let g = (-z.dot(&(r0 * Vector3::y()))).atan2(z.dot(&(r0 * Vector3::z())));
+                    let face_on = |g: f64| {
+                        member.roll_deg.is_none_or(|r| {
+                            ((g.to_degrees() - r).rem_euclid(90.0) + 0.5).rem_euclid(90.0) < 1.0
+                        })
+                    };
+                    [g, g + std::f64::consts::PI]
+                        .into_iter()
+                        .filter(|g| face_on(*g))
+                        .collect()
+                } else {
+                    gammas(member, rng)
+                };
+                for gamma in candidates {
+                    let grip = (m, t, gamma, flip);
+                    robot.ik(
+                        base,
+                        &(base_frame.inverse() * grip_frame(&members, &grip)),
+                        &mut sols,
+                    );
+                    if sols.n > 0 {
+                        reachable.push(grip);
+                    }
+                }
+            }
+        }
+    }
+    if reachable.is_empty() {
+        return None;
+    }
+    let from = reachable[rng.gen_range(0..reachable.len())];
+    let at = |g: &Grip| grip_frame(&members, g).translation.vector;
+    let apart: Vec<Grip> = reachable
+        .iter()
+        .copied()
+        .filter(|g| (at(g) - at(&from)).norm() > 0.15)
+        .collect();
+    if apart.is_empty() {
+        return None;
+    }
+    let to = apart[rng.gen_range(0..apart.len())];
+    let mut out = format!("name = \"lattice\"\nrobot = \"{robot_name}\"\n\n");
+    for (k, m) in members.iter().enumerate() {
+        let shape = match m.roll_deg {
+            Some(r) => format!("shape = \"square\"\nroll_deg = {r}"),
+            None => "shape = \"cylinder\"".to_string(),
+        };
+        out.push_str(&format!(
+            "[[poles]]\nid = \"M{k}\"\n{shape}\np0 = {}\ndir = {}\nlength = {:.12}\nsize = {size:.4}\n\n",
+            v3(&m.p0),
+            v3(&m.dir),
+            m.length
+        ));
+    }
+    for (id, (m, t, gamma, flip)) in [("FB", base_grip), ("F0", from), ("F1", to)] {
+        out.push_str(&format!(
+            "[[footholds]]\nid = \"{id}\"\npole = \"M{m}\"\nt = {t:.12}\ngamma_deg = {:.12}\nflip = {flip}\n\n",
+            gamma.to_degrees()
+        ));
+    }
+    out.push_str(&format!(
+        "[[steps]]\nid = \"S\"\nbase = \"FB\"\nfrom = \"F0\"\nto = \"F1\"\nbase_gripper = \"{}\"\n",
+        base.name()
+    ));
+    Some(out)
+}
+
+#[test]
+fn generated_lattice_trusses_plan_and_pass_physics() {
+    let (worlds, _tmp, dir) = settings();
+    let (mut verified, mut passed) = (0, 0);
+    for robot_name in ["climbot5d", "climbot6d"] {
+        let robot = Robot::builtin(robot_name).unwrap();
+        for base in [Gripper::G1, Gripper::G2] {
+            let seed = 500 + 10 * robot.dof() as u64 + (base == Gripper::G2) as u64;
+            let mut rng = ChaCha8Rng::seed_from_u64(seed + seed_offset());
+            let mut tally = Tally::default();
+            let mut drawn = 0;
+            while tally.verified < worlds {
+                drawn += 1;
+                assert!(
+                    drawn < 200 * worlds,
+                    "too few feasible lattice steps: {tally:?}"
+                );
+                let Some(text) = lattice_world_text(robot_name, &robot, base, &mut rng) else {
+                    tally.redrawn += 1;
+                    continue;
+                };
+                let path = dir.join(format!("{robot_name}-lattice-{}-{drawn}.toml", base.name()));
+                std::fs::write(&path, text).unwrap();
+                if !feasible(&path) {
+                    tally.redrawn += 1;
+                    continue;
+                }
+                verify_into(&mut tally, &path, &[]);
+            }
+            println!("{robot_name} lattice base {}: {tally:?}", base.name());
+            verified += tally.verified;
+            passed += tally.passed;
+        }
+    }
+    assert!(
+        passed * 100 >= verified * 85,
+        "only {passed} of {verified} feasible lattice steps planned"
+    );
 }
