@@ -335,38 +335,50 @@ fn verify_into(tally: &mut Tally, path: &Path, extra: &[&str]) {
     }
 }
 
-fn sweep(robot_name: &str, base: Gripper, worlds: usize, dir: &Path) -> Tally {
-    let robot = Robot::builtin(robot_name).unwrap();
-    let seed = 10 * robot.dof() as u64 + (base == Gripper::G2) as u64;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed + seed_offset());
-    let mut tally = Tally::default();
-    let mut drawn = 0;
-    while tally.verified < worlds {
-        drawn += 1;
-        assert!(drawn < 200 * worlds, "too few feasible worlds: {tally:?}");
-        let path = dir.join(format!("{robot_name}-{}-{drawn}.toml", base.name()));
-        std::fs::write(&path, world_text(robot_name, &robot, base, &mut rng)).unwrap();
-        if !feasible(&path) {
-            tally.redrawn += 1;
-            continue;
+/// One random world for a robot and base gripper (TOML text), or `None` to draw again.
+type Generator = fn(&str, &Robot, Gripper, &mut ChaCha8Rng) -> Option<String>;
+
+/// `worlds` feasible worlds of `generate` per robot and base gripper (files `{robot}-{kind}
+/// {base}-{n}.toml`), each verified; returns (verified, passed) over all four sweeps.
+fn sweep_all(kind: &str, seed: u64, generate: Generator) -> (usize, usize) {
+    let (worlds, _tmp, dir) = settings();
+    let (mut verified, mut passed) = (0, 0);
+    for robot_name in ["climbot5d", "climbot6d"] {
+        let robot = Robot::builtin(robot_name).unwrap();
+        for base in [Gripper::G1, Gripper::G2] {
+            let seed = seed + 10 * robot.dof() as u64 + (base == Gripper::G2) as u64;
+            let mut rng = ChaCha8Rng::seed_from_u64(seed + seed_offset());
+            let mut tally = Tally::default();
+            let mut drawn = 0;
+            while tally.verified < worlds {
+                drawn += 1;
+                assert!(drawn < 200 * worlds, "too few feasible worlds: {tally:?}");
+                let Some(text) = generate(robot_name, &robot, base, &mut rng) else {
+                    tally.redrawn += 1;
+                    continue;
+                };
+                let path = dir.join(format!("{robot_name}-{kind}{}-{drawn}.toml", base.name()));
+                std::fs::write(&path, text).unwrap();
+                if !feasible(&path) {
+                    tally.redrawn += 1;
+                    continue;
+                }
+                verify_into(&mut tally, &path, &[]);
+            }
+            let label = kind.trim_end_matches('-');
+            println!("{robot_name} {label} base {}: {tally:?}", base.name());
+            verified += tally.verified;
+            passed += tally.passed;
         }
-        verify_into(&mut tally, &path, &[]);
     }
-    tally
+    (verified, passed)
 }
 
 #[test]
 fn generated_trusses_plan_and_pass_physics() {
-    let (worlds, _tmp, dir) = settings();
-    let (mut verified, mut passed) = (0, 0);
-    for robot in ["climbot5d", "climbot6d"] {
-        for base in [Gripper::G1, Gripper::G2] {
-            let t = sweep(robot, base, worlds, &dir);
-            println!("{robot} base {}: {t:?}", base.name());
-            verified += t.verified;
-            passed += t.passed;
-        }
-    }
+    let (verified, passed) = sweep_all("", 0, |name, robot, base, rng| {
+        Some(world_text(name, robot, base, rng))
+    });
     // Measured at 30 worlds per robot and base: 118 of 120 planned (and passed), the other
     // 2 hit the iteration or node limit in both spaces; climbs: 59 of 60.
     assert!(
@@ -603,38 +615,7 @@ fn lattice_world_text(
 
 #[test]
 fn generated_lattice_trusses_plan_and_pass_physics() {
-    let (worlds, _tmp, dir) = settings();
-    let (mut verified, mut passed) = (0, 0);
-    for robot_name in ["climbot5d", "climbot6d"] {
-        let robot = Robot::builtin(robot_name).unwrap();
-        for base in [Gripper::G1, Gripper::G2] {
-            let seed = 500 + 10 * robot.dof() as u64 + (base == Gripper::G2) as u64;
-            let mut rng = ChaCha8Rng::seed_from_u64(seed + seed_offset());
-            let mut tally = Tally::default();
-            let mut drawn = 0;
-            while tally.verified < worlds {
-                drawn += 1;
-                assert!(
-                    drawn < 200 * worlds,
-                    "too few feasible lattice steps: {tally:?}"
-                );
-                let Some(text) = lattice_world_text(robot_name, &robot, base, &mut rng) else {
-                    tally.redrawn += 1;
-                    continue;
-                };
-                let path = dir.join(format!("{robot_name}-lattice-{}-{drawn}.toml", base.name()));
-                std::fs::write(&path, text).unwrap();
-                if !feasible(&path) {
-                    tally.redrawn += 1;
-                    continue;
-                }
-                verify_into(&mut tally, &path, &[]);
-            }
-            println!("{robot_name} lattice base {}: {tally:?}", base.name());
-            verified += tally.verified;
-            passed += tally.passed;
-        }
-    }
+    let (verified, passed) = sweep_all("lattice-", 500, lattice_world_text);
     assert!(
         passed * 100 >= verified * 85,
         "only {passed} of {verified} feasible lattice steps planned"
