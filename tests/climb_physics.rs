@@ -264,3 +264,31 @@ fn verify_climb_records_one_continuous_run_with_step_marks_and_switch_figures() 
         assert!(w[1] > w[0] && w[1] - w[0] <= period + period / 2, "{w:?}");
     }
 }
+
+/// A climb whose third step has no path from where the second one first ends
+/// (`tests/data/lattice_climb_backtrack.toml`): `verify --climb` plans the second step again
+/// to another IK branch of its target, says so, and the whole climb passes in physics.
+#[test]
+fn a_climb_step_without_a_path_sends_the_step_before_it_to_another_target_branch() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/lattice_climb_backtrack.toml"
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+        .args([
+            "verify", world, "--climb", "C", "--seed", "1", "--json", "--record",
+        ])
+        .arg(dir.path().join("run.mcap"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("planning C/2 again to another IK branch of its target"),
+        "{stderr}"
+    );
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["pass"], true);
+    assert_eq!(doc["steps"].as_array().map(Vec::len), Some(3));
+}

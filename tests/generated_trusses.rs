@@ -170,7 +170,7 @@ fn climb_text(robot_name: &str, robot: &Robot, n: usize, rng: &mut ChaCha8Rng) -
         rng.gen_range(0.0..2.0),
     );
     let f1 = trussclimb::world::grasp_frame(&p1, &unit(rng), rng.gen_range(-3.1..3.1));
-    let base_of = |k: usize| if k % 2 == 1 { Gripper::G1 } else { Gripper::G2 };
+    let base_of = climb_base;
     // Configurations free of self-contact and of their own base pole (drawn again until so).
     let alone = |base: Gripper| {
         let text = format!(
@@ -216,20 +216,7 @@ fn climb_text(robot_name: &str, robot: &Robot, n: usize, rng: &mut ChaCha8Rng) -
     for (k, f) in frames.iter().enumerate() {
         foothold(&mut out, &format!("F{k}"), &format!("P{k}"), f);
     }
-    let mut steps = Vec::new();
-    for k in 1..=n {
-        out.push_str(&format!(
-            "[[steps]]\nid = \"C-{k}\"\nbase = \"F{k}\"\nfrom = \"F{}\"\nto = \"F{}\"\nbase_gripper = \"{}\"\n\n",
-            k - 1,
-            k + 1,
-            base_of(k).name()
-        ));
-        steps.push(format!("[\"F{k}\", \"F{}\", \"F{}\"]", k - 1, k + 1));
-    }
-    out.push_str(&format!(
-        "[[climbs]]\nid = \"C\"\nbase_gripper = \"g1\"\nsteps = [{}]\n",
-        steps.join(", ")
-    ));
+    out.push_str(&climb_steps_text(n));
     let world = World::from_str(&out, "generated", Path::new(".")).unwrap();
     for (k, step) in world.steps.iter().enumerate() {
         let mut c = Checker::new(robot, &world, step.base_gripper, step.base, DEFAULT_MARGIN);
@@ -238,6 +225,32 @@ fn climb_text(robot_name: &str, robot: &Robot, n: usize, rng: &mut ChaCha8Rng) -
         }
     }
     Some(out)
+}
+
+/// The base gripper of step k (1-based) of a climb that starts with g1.
+fn climb_base(k: usize) -> Gripper {
+    if k % 2 == 1 { Gripper::G1 } else { Gripper::G2 }
+}
+
+/// Steps `C-1..C-n` (step k: base F(k), from F(k−1), to F(k+1), grippers alternating from
+/// g1) and the climb `C` of them all.
+fn climb_steps_text(n: usize) -> String {
+    let mut out = String::new();
+    let mut steps = Vec::new();
+    for k in 1..=n {
+        out.push_str(&format!(
+            "[[steps]]\nid = \"C-{k}\"\nbase = \"F{k}\"\nfrom = \"F{}\"\nto = \"F{}\"\nbase_gripper = \"{}\"\n\n",
+            k - 1,
+            k + 1,
+            climb_base(k).name()
+        ));
+        steps.push(format!("[\"F{k}\", \"F{}\", \"F{}\"]", k - 1, k + 1));
+    }
+    out.push_str(&format!(
+        "[[climbs]]\nid = \"C\"\nbase_gripper = \"g1\"\nsteps = [{}]\n",
+        steps.join(", ")
+    ));
+    out
 }
 
 fn run(args: &[&str], world: &Path) -> (Option<i32>, String, String) {
@@ -387,25 +400,28 @@ fn generated_trusses_plan_and_pass_physics() {
     );
 }
 
-/// Generated three-step climbs, planned and simulated as one physics run (`verify --climb`):
-/// base switches with re-rooting on generic geometry.
-#[test]
-fn generated_climbs_plan_and_pass_physics() {
+/// A random climb of n steps for a robot (TOML text), or `None` to draw again.
+type ClimbGenerator = fn(&str, &Robot, usize, &mut ChaCha8Rng) -> Option<String>;
+
+/// `GENERATED_TRUSSES` feasible three-step climbs of `generate` per robot (files
+/// `{robot}-{kind}-{n}.toml`), each planned and simulated as one physics run (`verify
+/// --climb`): base switches with re-rooting on generic geometry. At least 75 % must plan.
+fn climb_sweep(kind: &str, seed: u64, generate: ClimbGenerator) {
     let (climbs, _tmp, dir) = settings();
     for robot_name in ["climbot5d", "climbot6d"] {
         let robot = Robot::builtin(robot_name).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(100 + robot.dof() as u64 + seed_offset());
+        let mut rng = ChaCha8Rng::seed_from_u64(seed + robot.dof() as u64 + seed_offset());
         let mut tally = Tally::default();
-        let (mut drawn, mut colliding) = (0, 0);
+        let (mut drawn, mut undrawn) = (0, 0);
         while tally.verified < climbs {
             drawn += 1;
             assert!(drawn < 500 * climbs, "too few feasible climbs: {tally:?}");
-            let Some(text) = climb_text(robot_name, &robot, 3, &mut rng) else {
+            let Some(text) = generate(robot_name, &robot, 3, &mut rng) else {
                 tally.redrawn += 1;
-                colliding += 1;
+                undrawn += 1;
                 continue;
             };
-            let path = dir.join(format!("{robot_name}-climb-{drawn}.toml"));
+            let path = dir.join(format!("{robot_name}-{kind}-{drawn}.toml"));
             std::fs::write(&path, &text).unwrap();
             if !feasible(&path) {
                 tally.redrawn += 1;
@@ -413,15 +429,32 @@ fn generated_climbs_plan_and_pass_physics() {
             }
             verify_into(&mut tally, &path, &["--climb", "C"]);
         }
-        println!("{robot_name} climbs: {tally:?} ({colliding} redrawn for a colliding start)");
+        println!("{robot_name} {kind}s: {tally:?} ({undrawn} redrawn before `check`)");
         assert!(
             tally.passed * 100 >= tally.verified * 75,
-            "only {} of {} feasible generated climbs planned",
+            "only {} of {} feasible generated {kind}s planned",
             tally.passed,
             tally.verified
         );
     }
 }
+
+/// Climbs on random poles (`climb_text`; redrawn where a chained configuration collides).
+#[test]
+fn generated_climbs_plan_and_pass_physics() {
+    climb_sweep("climb", 100, climb_text);
+}
+
+/// Climbs through lattice trusses (`lattice_climb_text`), as a user would chain footholds on
+/// a tower or a bridge.
+#[test]
+fn generated_lattice_climbs_plan_and_pass_physics() {
+    climb_sweep("lattice-climb", 600, lattice_climb_text);
+}
+
+/// The clearance to the members (m) that a user leaves the robot at a lattice foothold: none
+/// pressed against a neighbouring member.
+const ROOM: f64 = 0.02;
 
 /// One member of a lattice truss.
 struct Member {
@@ -498,34 +531,48 @@ fn grip_frame(members: &[Member], &(m, t, gamma, flip): &Grip) -> Isometry3<f64>
     trussclimb::world::grasp_frame(&Point3::from(p.p0 + p.dir.into_inner() * t), &n, gamma)
 }
 
-/// One step on a random lattice truss, as a user would pick it: a random base grip, and a
-/// `from` and a `to` grip 0.2–0.8 m away that the robot can reach (IK) with the grasp γ a user
-/// would choose (face-on on a square beam; for Climbot-5D, whose two grasp axes must lie in
-/// one plane with the base axis, the γ of that plane). `None` when too few are reachable.
-fn lattice_world_text(
+/// A random grip a user could hold with the base gripper: any member away from its ends,
+/// face-on on a square beam.
+fn random_grip(members: &[Member], rng: &mut ChaCha8Rng) -> Grip {
+    let m = rng.gen_range(0..members.len());
+    let gammas = grip_gammas(&members[m], rng);
+    (
+        m,
+        rng.gen_range(0.1..members[m].length - 0.1),
+        gammas[rng.gen_range(0..gammas.len())],
+        rng.gen_bool(0.5),
+    )
+}
+
+/// The grasp angles a user would try on a member: face-on on a square beam, every 15° (with
+/// a random offset) on a cylinder.
+fn grip_gammas(m: &Member, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    match m.roll_deg {
+        Some(r) => (0..4).map(|k| (r + 90.0 * k as f64).to_radians()).collect(),
+        None => (0..24)
+            .map(|k| (15.0 * k as f64).to_radians() + rng.gen_range(0.0..0.26))
+            .collect(),
+    }
+}
+
+/// Every grip 0.2–0.8 m from the base grip (every 5 cm along each member) that the swinging
+/// gripper reaches by IK, free of collision (as `check` judges it), with the base held by
+/// `base`: with the γ of [`grip_gammas`] for Climbot-6D; for Climbot-5D, whose two grasp
+/// axes must lie in one plane with the base axis, the γ of that plane (where face-on on a
+/// square beam).
+fn reachable_grips(
+    members: &[Member],
+    size: f64,
     robot_name: &str,
     robot: &Robot,
     base: Gripper,
+    base_grip: &Grip,
     rng: &mut ChaCha8Rng,
-) -> Option<String> {
-    let (members, size) = lattice(rng);
-    let gammas = |m: &Member, rng: &mut ChaCha8Rng| -> Vec<f64> {
-        match m.roll_deg {
-            Some(r) => (0..4).map(|k| (r + 90.0 * k as f64).to_radians()).collect(),
-            None => (0..24)
-                .map(|k| (15.0 * k as f64).to_radians() + rng.gen_range(0.0..0.26))
-                .collect(),
-        }
-    };
-    let b = rng.gen_range(0..members.len());
-    let gb = gammas(&members[b], rng);
-    let base_grip: Grip = (
-        b,
-        rng.gen_range(0.1..members[b].length - 0.1),
-        gb[rng.gen_range(0..gb.len())],
-        rng.gen_bool(0.5),
-    );
-    let base_frame = grip_frame(&members, &base_grip);
+) -> Vec<Grip> {
+    let text = lattice_text(robot_name, members, size, &[*base_grip]);
+    let world = World::from_str(&text, "lattice", Path::new(".")).unwrap();
+    let mut checker = Checker::new(robot, &world, base, 0, DEFAULT_MARGIN);
+    let base_frame = grip_frame(members, base_grip);
     let mut reachable = Vec::new();
     let mut sols = trussclimb::robot::IkSolutions::default();
     for (m, member) in members.iter().enumerate() {
@@ -557,36 +604,46 @@ fn lattice_world_text(
                         .filter(|g| face_on(*g))
                         .collect()
                 } else {
-                    gammas(member, rng)
+                    grip_gammas(member, rng)
                 };
                 for gamma in candidates {
                     let grip = (m, t, gamma, flip);
                     robot.ik(
                         base,
-                        &(base_frame.inverse() * grip_frame(&members, &grip)),
+                        &(base_frame.inverse() * grip_frame(members, &grip)),
                         &mut sols,
                     );
-                    if sols.n > 0 {
+                    if sols.iter().any(|q| {
+                        !checker.in_collision(robot, q)
+                            && checker.pole_clearance(robot, q).0 >= ROOM
+                    }) {
                         reachable.push(grip);
                     }
                 }
             }
         }
     }
-    if reachable.is_empty() {
-        return None;
-    }
-    let from = reachable[rng.gen_range(0..reachable.len())];
-    let at = |g: &Grip| grip_frame(&members, g).translation.vector;
-    let apart: Vec<Grip> = reachable
+    reachable
+}
+
+/// A random one of `grips` more than 15 cm from each of `away` (`None`: there is none).
+fn pick_grip(
+    members: &[Member],
+    grips: &[Grip],
+    away: &[Grip],
+    rng: &mut ChaCha8Rng,
+) -> Option<Grip> {
+    let at = |g: &Grip| grip_frame(members, g).translation.vector;
+    let apart: Vec<Grip> = grips
         .iter()
         .copied()
-        .filter(|g| (at(g) - at(&from)).norm() > 0.15)
+        .filter(|g| away.iter().all(|a| (at(g) - at(a)).norm() > 0.15))
         .collect();
-    if apart.is_empty() {
-        return None;
-    }
-    let to = apart[rng.gen_range(0..apart.len())];
+    (!apart.is_empty()).then(|| apart[rng.gen_range(0..apart.len())])
+}
+
+/// The lattice's members as poles `M0…` and `grips` as footholds `F0…` (TOML text).
+fn lattice_text(robot_name: &str, members: &[Member], size: f64, grips: &[Grip]) -> String {
     let mut out = format!("name = \"lattice\"\nrobot = \"{robot_name}\"\n\n");
     for (k, m) in members.iter().enumerate() {
         let shape = match m.roll_deg {
@@ -600,16 +657,58 @@ fn lattice_world_text(
             m.length
         ));
     }
-    for (id, (m, t, gamma, flip)) in [("FB", base_grip), ("F0", from), ("F1", to)] {
+    for (k, (m, t, gamma, flip)) in grips.iter().enumerate() {
         out.push_str(&format!(
-            "[[footholds]]\nid = \"{id}\"\npole = \"M{m}\"\nt = {t:.12}\ngamma_deg = {:.12}\nflip = {flip}\n\n",
+            "[[footholds]]\nid = \"F{k}\"\npole = \"M{m}\"\nt = {t:.12}\ngamma_deg = {:.12}\nflip = {flip}\n\n",
             gamma.to_degrees()
         ));
     }
+    out
+}
+
+/// One step `S` on a random lattice truss, as a user would pick it: a random base grip F0,
+/// and a `from` (F1) and a `to` grip (F2) that the robot reaches from it.
+fn lattice_world_text(
+    robot_name: &str,
+    robot: &Robot,
+    base: Gripper,
+    rng: &mut ChaCha8Rng,
+) -> Option<String> {
+    let (members, size) = lattice(rng);
+    let base_grip = random_grip(&members, rng);
+    let reachable = reachable_grips(&members, size, robot_name, robot, base, &base_grip, rng);
+    let from = pick_grip(&members, &reachable, &[], rng)?;
+    let to = pick_grip(&members, &reachable, &[from], rng)?;
+    let mut out = lattice_text(robot_name, &members, size, &[base_grip, from, to]);
     out.push_str(&format!(
-        "[[steps]]\nid = \"S\"\nbase = \"FB\"\nfrom = \"F0\"\nto = \"F1\"\nbase_gripper = \"{}\"\n",
+        "[[steps]]\nid = \"S\"\nbase = \"F0\"\nfrom = \"F1\"\nto = \"F2\"\nbase_gripper = \"{}\"\n",
         base.name()
     ));
+    Some(out)
+}
+
+/// A climb of `n` steps through a random lattice truss (grippers alternating from g1): F1 a
+/// random grip, F0 one that the robot reaches from it, and each next foothold one that it
+/// reaches from the last, away from the one before it.
+fn lattice_climb_text(
+    robot_name: &str,
+    robot: &Robot,
+    n: usize,
+    rng: &mut ChaCha8Rng,
+) -> Option<String> {
+    let (members, size) = lattice(rng);
+    let f1 = random_grip(&members, rng);
+    let reach = |k: usize, g: &Grip, rng: &mut ChaCha8Rng| {
+        reachable_grips(&members, size, robot_name, robot, climb_base(k), g, rng)
+    };
+    let f0 = pick_grip(&members, &reach(1, &f1, rng), &[], rng)?;
+    let mut grips = vec![f0, f1];
+    for k in 1..=n {
+        let next = pick_grip(&members, &reach(k, &grips[k], rng), &[grips[k - 1]], rng)?;
+        grips.push(next);
+    }
+    let mut out = lattice_text(robot_name, &members, size, &grips);
+    out.push_str(&climb_steps_text(n));
     Some(out)
 }
 

@@ -429,3 +429,39 @@ fn a_target_foothold_inside_another_pole_is_refused() {
     );
     assert!(e.to_string().contains("intruder"), "{e}");
 }
+
+/// A target configuration ruled out (`StepRequest::avoid_goal_q`, a climb backtracking) is
+/// not ended in again: the plan ends in another IK branch, still on the target foothold by
+/// FK; with every branch ruled out the step is refused.
+#[test]
+fn a_ruled_out_target_branch_is_not_ended_in_again() {
+    let (w, r) = load("paper-6d");
+    let mut req = requests(&w)[0].clone();
+    let target = w.footholds[req.base_foothold].frame.inverse() * w.footholds[req.to].frame;
+    let branches = r.ik_all(req.base, &target);
+    assert!(branches.len() > 2);
+    let mut ends: Vec<Vec<f64>> = Vec::new();
+    while let Some(p) = plan(&w, &r, &req, SpaceKind::Joint, 1) {
+        let end = p.step.samples.last().unwrap().q.clone();
+        let at = r.swing_pose(req.base, &end);
+        assert!((at.translation.vector - target.translation.vector).norm() < 1e-6);
+        assert!(at.rotation.angle_to(&target.rotation) < 1e-6);
+        for ruled_out in &ends {
+            assert!(trussclimb::robot::joint_distance_inf(ruled_out, &end) > 1e-3);
+        }
+        ends.push(end.clone());
+        req.avoid_goal_q.push(end);
+    }
+    assert!(ends.len() >= 2, "only {} branches planned", ends.len());
+    req.avoid_goal_q = branches;
+    let opts = PlanOptions::default();
+    let refused = plan_step(&r, &w, &req, &opts, &mut ChaCha8Rng::seed_from_u64(1));
+    assert!(
+        matches!(
+            refused,
+            Err(trussclimb::plan::PlanError::TargetBranchesRuledOut { .. })
+        ),
+        "{:?}",
+        refused.err()
+    );
+}

@@ -51,6 +51,7 @@ pub fn requests(world: &World, select: &Select) -> Result<Selection> {
                 from: s.from,
                 to: s.to,
                 start_q: None,
+                avoid_goal_q: Vec::new(),
             });
             // The gripper that arrived holds; the other one swings next.
             base = base.other();
@@ -104,12 +105,11 @@ pub fn gait(world: &World, r: &StepRequest) -> &'static str {
 
 /// Plans every request; in a climb each step starts where the previous one ended (the same
 /// joint vector: plan samples are in URDF joint order whichever gripper is the base). The
-/// first failure ends the run.
-///
-/// A step that finds no path in task space is planned again in joint space (with a warning):
-/// the 5D task-space state carries the approach sign by continuity and cannot reach every
-/// configuration the joints can. Measured on generated trusses (`tests/generated_trusses.rs`,
-/// 30 per robot and base): joint space planned 5 of the 7 steps that task space could not.
+/// first failure ends the run, except that a climb step with no path from where the step
+/// before it ended sends that step back to another IK branch of its target (with a warning),
+/// up to [`MAX_BACKTRACKS`] times; the error is then the one of the furthest step reached.
+/// On lattice climbs (`tests/generated_trusses.rs`) the previous step's branch choice was
+/// why 2 of 5 climbs that found no path failed: their failing step plans on its own.
 pub fn plan_all(
     world: &World,
     robot: &Robot,
@@ -118,58 +118,110 @@ pub fn plan_all(
     seed: u64,
 ) -> Result<Vec<StepPlan>, PlanError> {
     let mut out: Vec<StepPlan> = Vec::new();
-    for (k, r) in sel.reqs.iter().enumerate() {
-        let spinner = Spinner::new(&r.id, opts.space);
-        let mut r = r.clone();
+    // Per step, the target configurations it must not end in again.
+    let mut avoid: Vec<Vec<Vec<f64>>> = vec![Vec::new(); sel.reqs.len()];
+    let mut furthest: Option<(usize, PlanError)> = None;
+    let mut backtracks = 0;
+    while out.len() < sel.reqs.len() {
+        let k = out.len();
+        let mut r = sel.reqs[k].clone();
         if sel.climb.is_some() {
             r.start_q = out
                 .last()
                 .and_then(|p| p.step.samples.last())
                 .map(|s| s.q.clone());
         }
-        let p = match plan_step(robot, world, &r, opts, &mut step_rng(seed, k)) {
-            Err(PlanError::NoPath { .. }) if opts.space == SpaceKind::Task => {
-                spinner.0.suspend(|| {
-                    eprintln!(
-                        "warning: step {}: no path found in task space; planning in joint space",
-                        r.id
-                    )
-                });
-                spinner
-                    .0
-                    .set_message(Spinner::message(&r.id, SpaceKind::Joint));
-                let joint = PlanOptions {
-                    space: SpaceKind::Joint,
-                    ..*opts
+        r.avoid_goal_q = avoid[k].clone();
+        match plan_step_in_either_space(world, robot, &r, opts, seed, k) {
+            Ok(p) => out.push(p),
+            Err(e) => {
+                if furthest.as_ref().is_none_or(|(f, _)| k >= *f) {
+                    furthest = Some((k, e.clone()));
+                }
+                let retry = matches!(
+                    e,
+                    PlanError::NoPath { .. } | PlanError::TargetBranchesRuledOut { .. }
+                );
+                let Some(previous) = out.last().filter(|_| retry && backtracks < MAX_BACKTRACKS)
+                else {
+                    return Err(furthest.map_or(e, |(_, f)| f));
                 };
-                plan_step(robot, world, &r, &joint, &mut step_rng(seed, k))?
-            }
-            p => p?,
-        };
-        let requested = opts.retreat_dx.hypot(opts.retreat_dz);
-        for (what, used, tilt) in [
-            ("retreat", p.retreat_m, p.retreat_tilt_deg),
-            ("approach", p.approach_m, p.approach_tilt_deg),
-        ] {
-            if used < requested || tilt != 0.0 {
-                let turned = if tilt != 0.0 {
-                    format!(", turned {tilt:+.0}° toward the pole's axis")
-                } else {
-                    String::new()
-                };
-                spinner.0.suspend(|| {
-                    eprintln!(
-                        "warning: step {}: the {:.0} mm straight {what} is blocked; {:.0} mm used{turned}",
-                        r.id,
-                        requested * 1e3,
-                        used * 1e3
-                    )
-                });
+                eprintln!(
+                    "warning: step {}: no path from where step {} ends; planning {} again to \
+                     another IK branch of its target",
+                    r.id, previous.step.id, previous.step.id
+                );
+                if let Some(end) = previous.step.samples.last() {
+                    avoid[k - 1].push(end.q.clone());
+                }
+                avoid[k].clear();
+                out.pop();
+                backtracks += 1;
             }
         }
-        out.push(p);
     }
     Ok(out)
+}
+
+/// Climb steps planned again after the step after them found no path (see [`plan_all`]).
+const MAX_BACKTRACKS: usize = 4;
+
+/// One step in the requested space; a step that finds no path in task space is planned
+/// again in joint space (with a warning): the 5D task-space state carries the approach sign
+/// by continuity and cannot reach every configuration the joints can. Measured on generated
+/// trusses (`tests/generated_trusses.rs`, 30 per robot and base): joint space planned 5 of
+/// the 7 steps that task space could not. Warns where the retreat or approach was shortened
+/// or turned.
+fn plan_step_in_either_space(
+    world: &World,
+    robot: &Robot,
+    r: &StepRequest,
+    opts: &PlanOptions,
+    seed: u64,
+    k: usize,
+) -> Result<StepPlan, PlanError> {
+    let spinner = Spinner::new(&r.id, opts.space);
+    let p = match plan_step(robot, world, r, opts, &mut step_rng(seed, k)) {
+        Err(PlanError::NoPath { .. }) if opts.space == SpaceKind::Task => {
+            spinner.0.suspend(|| {
+                eprintln!(
+                    "warning: step {}: no path found in task space; planning in joint space",
+                    r.id
+                )
+            });
+            spinner
+                .0
+                .set_message(Spinner::message(&r.id, SpaceKind::Joint));
+            let joint = PlanOptions {
+                space: SpaceKind::Joint,
+                ..*opts
+            };
+            plan_step(robot, world, r, &joint, &mut step_rng(seed, k))?
+        }
+        p => p?,
+    };
+    let requested = opts.retreat_dx.hypot(opts.retreat_dz);
+    for (what, used, tilt) in [
+        ("retreat", p.retreat_m, p.retreat_tilt_deg),
+        ("approach", p.approach_m, p.approach_tilt_deg),
+    ] {
+        if used < requested || tilt != 0.0 {
+            let turned = if tilt != 0.0 {
+                format!(", turned {tilt:+.0}° toward the pole's axis")
+            } else {
+                String::new()
+            };
+            spinner.0.suspend(|| {
+                eprintln!(
+                    "warning: step {}: the {:.0} mm straight {what} is blocked; {:.0} mm used{turned}",
+                    r.id,
+                    requested * 1e3,
+                    used * 1e3
+                )
+            });
+        }
+    }
+    Ok(p)
 }
 
 /// A spinner on stderr while a step is planned (drawn only on a terminal): a hard step can

@@ -137,6 +137,7 @@ fn gait_of(world: &World, base_fh: usize, step: &PlanStep) -> &'static str {
         from,
         to,
         start_q: None,
+        avoid_goal_q: Vec::new(),
     };
     super::plan::gait(world, &r)
 }

@@ -15,7 +15,7 @@ use super::simplify;
 use super::space::{Space, SpaceKind, State, Target};
 use super::timing;
 use crate::collision::{Checker, DEFAULT_MARGIN, Hit};
-use crate::robot::{MAX_DOF, Robot};
+use crate::robot::{MAX_DOF, Robot, joint_distance_inf};
 use crate::world::{Gripper, World};
 
 /// Fresh Bi-RRT attempts per start/goal branch pair within the time limit.
@@ -71,6 +71,9 @@ pub struct StepRequest {
     /// The robot's configuration at the start (a climb carries it over); otherwise the
     /// planner chooses among the IK solutions of the initial foothold.
     pub start_q: Option<Vec<f64>>,
+    /// Target configurations the step must not end in: a climb that found no path for the
+    /// next step from one plans this step again to another IK branch of the target.
+    pub avoid_goal_q: Vec<Vec<f64>>,
 }
 
 impl StepRequest {
@@ -83,6 +86,7 @@ impl StepRequest {
             from: s.from,
             to: s.to,
             start_q: None,
+            avoid_goal_q: Vec::new(),
         }
     }
 }
@@ -130,6 +134,11 @@ pub enum PlanError {
         "step \"{step}\": the given start configuration does not hold the initial foothold (off by {error_m:.2e} m)"
     )]
     BadStart { step: String, error_m: f64 },
+    #[error(
+        "step \"{step}\": every IK solution at the target foothold \"{foothold}\" is ruled out \
+         (the next step of the climb found no path from it)"
+    )]
+    TargetBranchesRuledOut { step: String, foothold: String },
 }
 
 /// The planned step with everything reports and benchmarks want.
@@ -508,7 +517,22 @@ pub fn plan_step<R: Rng>(
                 }
                 vec![q.clone()]
             }
-            _ => robot.ik_all(req.base, &frame),
+            (_, 0) => robot.ik_all(req.base, &frame),
+            _ => {
+                let sols = robot.ik_all(req.base, &frame);
+                let ruled_out = |q: &[f64]| {
+                    req.avoid_goal_q
+                        .iter()
+                        .any(|a| joint_distance_inf(a, q) < 1e-6)
+                };
+                if !sols.is_empty() && sols.iter().all(|q| ruled_out(q)) {
+                    return Err(PlanError::TargetBranchesRuledOut {
+                        step: req.id.clone(),
+                        foothold,
+                    });
+                }
+                sols.into_iter().filter(|q| !ruled_out(q)).collect()
+            }
         };
         if sols.is_empty() {
             return Err(PlanError::Unreachable {
