@@ -68,3 +68,49 @@ fn check_reports_pole_clearances_below_the_exact_distance() {
         }
     }
 }
+
+/// A Climbot-5D foothold turned 10° about its pole is out of the robot's reach (a 5-DoF
+/// robot holds a foothold at two γ only): `check` says so with the γ that reaches it (the
+/// file's own 37°), and `plan` names it in the error.
+#[test]
+fn an_unreachable_5d_foothold_is_reported_with_the_gamma_that_reaches_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("worlds/paper-5d.toml")).unwrap();
+    let at = text.find("id = \"P2\"").unwrap();
+    let g = at + text[at..].find("gamma_deg = 37.000000000000").unwrap();
+    let turned = format!("{}gamma_deg = 47.0{}", &text[..g], &text[g + 27..]);
+    let world = dir.path().join("turned.toml");
+    std::fs::write(&world, turned).unwrap();
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+            .args(args)
+            .arg(&world)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["check", "--json"]);
+    assert_eq!(out.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let s1 = &v["steps"][0];
+    assert_eq!(s1["id"], "S1");
+    let to = &s1["ends"][1];
+    assert_eq!(
+        (to["foothold"].as_str(), to["ik_solutions"].as_u64()),
+        (Some("P2"), Some(0))
+    );
+    let gammas: Vec<f64> = to["reaching_gamma_deg"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| g.as_f64().unwrap())
+        .collect();
+    assert!(gammas.iter().any(|g| (g - 37.0).abs() < 1e-6), "{gammas:?}");
+    let out = run(&["plan", "--step", "S1"]);
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("is reached at gamma_deg = 37.000"),
+        "{stderr}"
+    );
+}

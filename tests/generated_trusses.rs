@@ -26,7 +26,7 @@ use nalgebra::{Isometry3, Point3, Rotation3, Unit, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use trussclimb::collision::{Checker, DEFAULT_MARGIN};
-use trussclimb::robot::Robot;
+use trussclimb::robot::{Robot, planar_grasp_gammas};
 use trussclimb::world::{Gripper, World, grasp_rotation};
 
 /// Worlds per robot and base gripper in CI (`GENERATED_TRUSSES` overrides it).
@@ -588,23 +588,16 @@ fn reachable_grips(
             for flip in [false, true] {
                 let n = if flip { -member.dir } else { member.dir };
                 let candidates = if robot.dof() == 5 {
-                    // z ⟂ the robot's plane (normal: base z × (p − base)) and ⟂ the pole.
-                    let normal = (base_frame.rotation * Vector3::z())
-                        .cross(&(p - base_frame.translation.vector));
-                    let Some(z) = n.cross(&normal).try_normalize(1e-9) else {
-                        continue;
-                    };
-                    let r0 = grasp_rotation(&n, 0.0);
-                    let g = (-z.dot(&(r0 * Vector3::y()))).atan2(z.dot(&(r0 * Vector3::z())));
                     let face_on = |g: f64| {
                         member.roll_deg.is_none_or(|r| {
                             ((g.to_degrees() - r).rem_euclid(90.0) + 0.5).rem_euclid(90.0) < 1.0
                         })
                     };
-                    [g, g + std::f64::consts::PI]
-                        .into_iter()
-                        .filter(|g| face_on(*g))
-                        .collect()
+                    let p = Point3::from(p);
+                    let Some(gammas) = planar_grasp_gammas(&base_frame, &p, &n) else {
+                        continue;
+                    };
+                    gammas.into_iter().filter(|g| face_on(*g)).collect()
                 } else {
                     grip_gammas(member, rng)
                 };

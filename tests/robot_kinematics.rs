@@ -4,8 +4,8 @@
 use nalgebra::{Isometry3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use trussclimb::robot::{Robot, RobotKind};
-use trussclimb::world::Gripper;
+use trussclimb::robot::{Robot, RobotKind, planar_grasp_gammas};
+use trussclimb::world::{Gripper, grasp_rotation};
 
 fn robots() -> Vec<Robot> {
     vec![
@@ -256,4 +256,65 @@ fn ik_nearest_is_the_nearest_of_all_solutions() {
             }
         }
     }
+}
+
+/// Climbot-5D's reachable grasp angles (`planar_grasp_gammas`) contain the γ of every
+/// configuration's swing grasp frame, by FK, for both bases and a base frame anywhere; and
+/// `Robot::reaching_gammas_deg` finds it again from the foothold's point and pole axis alone;
+/// 10° off it, IK finds nothing.
+#[test]
+fn climbot5d_reaches_a_foothold_at_its_planar_grasp_angles_and_not_10_degrees_off() {
+    let robot = Robot::builtin("climbot5d").unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let (mut checked, mut reached, mut off_checked) = (0, 0, 0);
+    for _ in 0..500 {
+        let base_frame = Isometry3::new(
+            Vector3::new(rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0), 1.0),
+            Vector3::new(rng.gen_range(-3.0..3.0), rng.gen_range(-3.0..3.0), 0.5),
+        );
+        for base in [Gripper::G1, Gripper::G2] {
+            let q = random_q(&robot, &mut rng);
+            let foothold = base_frame * robot.swing_pose(base, &q);
+            let p = nalgebra::Point3::from(foothold.translation.vector);
+            let n = nalgebra::Unit::new_normalize(foothold.rotation * Vector3::x());
+            let gamma = {
+                let rest =
+                    grasp_rotation(&n, 0.0).inverse() * foothold.rotation.to_rotation_matrix();
+                rest.matrix()[(2, 1)].atan2(rest.matrix()[(1, 1)])
+            };
+            let Some(gammas) = planar_grasp_gammas(&base_frame, &p, &n) else {
+                continue;
+            };
+            checked += 1;
+            let nearest = gammas
+                .iter()
+                .map(|g| angle_diff(*g, gamma))
+                .fold(f64::MAX, f64::min);
+            assert!(nearest < 1e-6, "γ {gamma} not in {gammas:?} (q = {q:?})");
+            // Half a turn off, the other angle, is never the same grasp.
+            assert!((angle_diff(gammas[0], gammas[1]) - std::f64::consts::PI).abs() < 1e-9);
+            let found = robot.reaching_gammas_deg(base, &base_frame, &foothold);
+            if found
+                .iter()
+                .any(|g| angle_diff(g.to_radians(), gamma) < 1e-6)
+            {
+                reached += 1;
+            }
+            // Unless the pole is nearly normal to the robot's plane (every γ keeps z in it),
+            // or the foothold is near the base axis (IK's slack of 1 mm then turns the plane).
+            let normal = (base_frame.rotation * Vector3::z())
+                .cross(&(p - nalgebra::Point3::from(base_frame.translation.vector)));
+            if n.dot(&normal.normalize()).abs() < 0.9 && normal.norm() > 0.1 {
+                let off = trussclimb::world::grasp_frame(&p, &n, gamma + 10f64.to_radians());
+                assert!(robot.ik_all(base, &(base_frame.inverse() * off)).is_empty());
+                off_checked += 1;
+            }
+        }
+    }
+    assert!(
+        checked > 900 && off_checked > 500,
+        "{checked} {off_checked}"
+    );
+    // IK within the joint limits reproduces every FK pose (its own round-trip test).
+    assert_eq!(reached, checked);
 }

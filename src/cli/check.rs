@@ -58,10 +58,17 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
             if free == 0 {
                 step_ok = false;
             }
+            // A 5-DoF robot reaches a foothold only at two γ: where the file's is not one of
+            // them, name the ones that reach.
+            let reaching_gammas = (sols.is_empty() && robot.dof() == 5).then(|| {
+                let f = &world.footholds;
+                robot.reaching_gammas_deg(s.base_gripper, &f[s.base].frame, &f[fh].frame)
+            });
             ends.push(
                 json!({"end": end, "foothold": world.footholds[fh].id, "ik_solutions": sols.len(),
                 "collision_free": free, "best_clearance_m": best, "closest_pair": pair.unwrap_or_default(),
-                "best_pole_clearance_m": best_pole, "closest_pole_pair": pole_pair.unwrap_or_default()}),
+                "best_pole_clearance_m": best_pole, "closest_pole_pair": pole_pair.unwrap_or_default(),
+                "reaching_gamma_deg": reaching_gammas}),
             );
         }
         all_ok &= step_ok;
@@ -97,8 +104,22 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
                             })
                             .unwrap_or("-".into())
                     };
+                    let gammas: Vec<String> = e["reaching_gamma_deg"]
+                        .as_array()
+                        .into_iter()
+                        .flatten()
+                        .filter_map(|g| g.as_f64().map(|g| format!("{g:.3}")))
+                        .collect();
+                    let hint = if gammas.is_empty() {
+                        String::new()
+                    } else {
+                        format!(
+                            " (a 5-DoF robot reaches it at gamma_deg = {})",
+                            gammas.join(" or ")
+                        )
+                    };
                     format!(
-                        "{} {}: {} IK, {} free, clearance {}, to the poles {}",
+                        "{} {}: {} IK, {} free, clearance {}, to the poles {}{hint}",
                         e["end"].as_str().unwrap_or(""),
                         e["foothold"].as_str().unwrap_or(""),
                         e["ik_solutions"],

@@ -95,12 +95,14 @@ impl StepRequest {
 #[derive(thiserror::Error, Debug, Clone)]
 pub enum PlanError {
     #[error(
-        "step \"{step}\": {end} foothold \"{foothold}\" is unreachable (no IK solution within joint limits)"
+        "step \"{step}\": {end} foothold \"{foothold}\" is unreachable (no IK solution within joint limits){hint}"
     )]
     Unreachable {
         step: String,
         end: &'static str,
         foothold: String,
+        /// Empty, or the γ at which a 5-DoF robot would reach it.
+        hint: String,
     },
     #[error(
         "step \"{step}\": every IK solution at the {end} foothold \"{foothold}\" is in collision ({hit})"
@@ -535,10 +537,25 @@ pub fn plan_step<R: Rng>(
             }
         };
         if sols.is_empty() {
+            let f = &world.footholds;
+            let gammas: Vec<String> = robot
+                .reaching_gammas_deg(req.base, &f[req.base_foothold].frame, &f[fh].frame)
+                .iter()
+                .map(|g| format!("{g:.3}"))
+                .collect();
+            let hint = if gammas.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; from this base it is reached at gamma_deg = {}",
+                    gammas.join(" or ")
+                )
+            };
             return Err(PlanError::Unreachable {
                 step: req.id.clone(),
                 end,
                 foothold,
+                hint,
             });
         }
         for q in &sols {

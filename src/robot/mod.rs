@@ -608,6 +608,52 @@ pub fn nearest<'a>(
     })
 }
 
+/// The grasp angles γ (eq. 3, world-file convention) at which a 5-DoF robot (I–T–T–T–I) can
+/// hold a foothold at `p` whose grasp x axis is `n`, with its base grasp frame at `base` (all
+/// in {W}). Its T-joint axes stay normal to one plane through the base z axis, so the
+/// swinging gripper's approach axis z lies in the plane through that axis and `p`; with z ⟂ n
+/// that leaves z = ±n × (z_B × (p − o_B)): two γ half a turn apart. `None` where the plane is
+/// undefined (`p` on the base z axis) or n is normal to it (a pole parallel to the T-joint
+/// axes, where every γ keeps z in the plane).
+pub fn planar_grasp_gammas(
+    base: &Isometry3<f64>,
+    p: &Point3<f64>,
+    n: &Unit<Vector3<f64>>,
+) -> Option<[f64; 2]> {
+    let normal = (base.rotation * Vector3::z()).cross(&(p - Point3::from(base.translation.vector)));
+    let z = n.cross(&normal).try_normalize(1e-9)?;
+    let r0 = crate::world::grasp_rotation(n, 0.0);
+    let gamma = (-z.dot(&(r0 * Vector3::y()))).atan2(z.dot(&(r0 * Vector3::z())));
+    Some([gamma, gamma + std::f64::consts::PI])
+}
+
+impl Robot {
+    /// For a 5-DoF robot, the γ of [`planar_grasp_gammas`] (degrees in (−180, 180]) at which
+    /// it reaches the foothold whose grasp frame is `foothold`, from its base at `base_frame`
+    /// (both in {W}); empty for a 6-DoF robot, which reaches a foothold at a range of γ.
+    pub fn reaching_gammas_deg(
+        &self,
+        base: Gripper,
+        base_frame: &Isometry3<f64>,
+        foothold: &Isometry3<f64>,
+    ) -> Vec<f64> {
+        if self.dof() != 5 {
+            return Vec::new();
+        }
+        let p = Point3::from(foothold.translation.vector);
+        let n = Unit::new_normalize(foothold.rotation * Vector3::x());
+        planar_grasp_gammas(base_frame, &p, &n)
+            .into_iter()
+            .flatten()
+            .filter(|&g| {
+                let target = base_frame.inverse() * crate::world::grasp_frame(&p, &n, g);
+                !self.ik_all(base, &target).is_empty()
+            })
+            .map(|g| 180.0 - (180.0 - g.to_degrees()).rem_euclid(360.0))
+            .collect()
+    }
+}
+
 /// max |a_i − b_i|
 pub fn joint_distance_inf(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
