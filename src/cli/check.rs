@@ -7,6 +7,7 @@ use serde_json::json;
 
 use super::{load, print_json};
 use trussclimb::collision::{Checker, DEFAULT_MARGIN, Hit};
+use trussclimb::robot::reached_at_gammas_text;
 
 pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
     let (world, robot) = load(world)?;
@@ -104,20 +105,14 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
                             })
                             .unwrap_or("-".into())
                     };
-                    let gammas: Vec<String> = e["reaching_gamma_deg"]
+                    let gammas: Vec<f64> = e["reaching_gamma_deg"]
                         .as_array()
                         .into_iter()
                         .flatten()
-                        .filter_map(|g| g.as_f64().map(|g| format!("{g:.3}")))
+                        .filter_map(|g| g.as_f64())
                         .collect();
-                    let hint = if gammas.is_empty() {
-                        String::new()
-                    } else {
-                        format!(
-                            " (a 5-DoF robot reaches it at gamma_deg = {})",
-                            gammas.join(" or ")
-                        )
-                    };
+                    let hint = reached_at_gammas_text(&gammas)
+                        .map_or(String::new(), |h| format!(" ({h})"));
                     format!(
                         "{} {}: {} IK, {} free, clearance {}, to the poles {}{hint}",
                         e["end"].as_str().unwrap_or(""),

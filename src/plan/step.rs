@@ -15,7 +15,7 @@ use super::simplify;
 use super::space::{Space, SpaceKind, State, Target};
 use super::timing;
 use crate::collision::{Checker, DEFAULT_MARGIN, Hit};
-use crate::robot::{MAX_DOF, Robot, joint_distance_inf};
+use crate::robot::{MAX_DOF, Robot, joint_distance_inf, reached_at_gammas_text};
 use crate::world::{Gripper, World};
 
 /// Fresh Bi-RRT attempts per start/goal branch pair within the time limit.
@@ -538,19 +538,12 @@ pub fn plan_step<R: Rng>(
         };
         if sols.is_empty() {
             let f = &world.footholds;
-            let gammas: Vec<String> = robot
-                .reaching_gammas_deg(req.base, &f[req.base_foothold].frame, &f[fh].frame)
-                .iter()
-                .map(|g| format!("{g:.3}"))
-                .collect();
-            let hint = if gammas.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    "; from this base it is reached at gamma_deg = {}",
-                    gammas.join(" or ")
-                )
-            };
+            let hint = reached_at_gammas_text(&robot.reaching_gammas_deg(
+                req.base,
+                &f[req.base_foothold].frame,
+                &f[fh].frame,
+            ))
+            .map_or(String::new(), |h| format!("; {h}"));
             return Err(PlanError::Unreachable {
                 step: req.id.clone(),
                 end,

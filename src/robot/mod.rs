@@ -654,6 +654,18 @@ impl Robot {
     }
 }
 
+/// "from this base it is reached at gamma_deg = …" for [`Robot::reaching_gammas_deg`], or
+/// `None` where there is no such γ: the hint of `check` and of the planner's error.
+pub fn reached_at_gammas_text(gammas_deg: &[f64]) -> Option<String> {
+    let listed: Vec<String> = gammas_deg.iter().map(|g| format!("{g:.3}")).collect();
+    (!listed.is_empty()).then(|| {
+        format!(
+            "from this base it is reached at gamma_deg = {}",
+            listed.join(" or ")
+        )
+    })
+}
+
 /// max |a_i − b_i|
 pub fn joint_distance_inf(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
