@@ -6,6 +6,7 @@ use nalgebra::Isometry3;
 use parry3d_f64::shape::Shape as PShape;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use trussclimb::plan::step::OffsetCut;
 use trussclimb::plan::{PlanOptions, SpaceKind, StepPlan, StepRequest, plan_step};
 use trussclimb::robot::Robot;
 use trussclimb::world::World;
@@ -269,6 +270,60 @@ fn a_blocked_retreat_falls_back_to_a_shorter_one() {
         p.retreat_m, 0.0,
         "no straight 0.5 m retreat is in reach here"
     );
+    assert!(
+        matches!(p.retreat_cut, Some(OffsetCut::OutOfReach { .. })),
+        "{:?}",
+        p.retreat_cut
+    );
+}
+
+/// Where a foothold is held at a joint's limit (a generated lattice step,
+/// `tests/data/approach_at_joint_limit.toml`), the straight approach is out of reach, and the
+/// planner says so and names the joint: in the no-path error, or in the plan if one is found.
+/// The claim is checked against IK itself: no straight approach pose of 20, 40 or 80 mm has a
+/// solution, and every solution at the foothold has that joint within 5° of its limit.
+#[test]
+fn an_approach_out_of_reach_at_a_joint_limit_is_reported_with_the_joint() {
+    let (w, r) = load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/approach_at_joint_limit.toml"
+    ));
+    let req = &requests(&w)[0];
+    let base_inv = w.footholds[req.base_foothold].frame.inverse();
+    let at = base_inv * w.footholds[req.to].frame;
+    let sols = r.ik_all(req.base, &at);
+    assert!(!sols.is_empty());
+    let t2 = r.joints.iter().position(|j| j.name == "t2").unwrap();
+    for q in &sols {
+        let (joint, margin) = r.nearest_limit(q);
+        assert_eq!(joint, t2);
+        assert!(margin.to_degrees() < 5.0, "{margin}");
+    }
+    for d in [0.02, 0.04, 0.08] {
+        let approach = at * nalgebra::Translation3::new(0.0, 0.0, d);
+        assert!(
+            r.ik_all(req.base, &approach).is_empty(),
+            "{d} m is in reach"
+        );
+    }
+    let opts = PlanOptions::default();
+    match plan_step(&r, &w, req, &opts, &mut ChaCha8Rng::seed_from_u64(1)) {
+        Ok(p) => assert!(
+            matches!(p.approach_cut, Some(OffsetCut::OutOfReach { joint, .. }) if joint == t2),
+            "{:?}",
+            p.approach_cut
+        ),
+        Err(e) => {
+            let text = e.to_string();
+            assert!(
+                text.contains(
+                    "the straight 80 mm approach at the target foothold \"F2\" is out of \
+                     reach: joint t2 is 0.2° from its limit at the foothold (0 mm used)"
+                ),
+                "{text}"
+            );
+        }
+    }
 }
 
 /// Where the straight retreat is blocked but one turned toward the pole's axis is free at
@@ -285,6 +340,7 @@ fn a_blocked_straight_retreat_turns_toward_the_pole_before_it_shortens() {
     let p = plan(&w, &r, req, SpaceKind::Task, 1).unwrap();
     assert_eq!(p.retreat_m, 0.08);
     assert_ne!(p.retreat_tilt_deg, 0.0);
+    assert_eq!(p.retreat_cut, Some(OffsetCut::Blocked));
     let tilt = p.retreat_tilt_deg.to_radians();
     let dir = nalgebra::Vector3::new(tilt.sin(), 0.0, tilt.cos());
     let to_foothold = w.footholds[req.from].frame.inverse() * w.footholds[req.base_foothold].frame;

@@ -12,6 +12,7 @@ use serde_json::json;
 
 use super::{PlannerArgs, Select, load, print_json, write_atomic};
 use trussclimb::plan::file::{FORMAT, PlanFile};
+use trussclimb::plan::step::OffsetCut;
 use trussclimb::plan::{PlanError, PlanOptions, SpaceKind, StepPlan, StepRequest, plan_step};
 use trussclimb::robot::Robot;
 use trussclimb::world::World;
@@ -201,11 +202,16 @@ fn plan_step_in_either_space(
         p => p?,
     };
     let requested = opts.retreat_dx.hypot(opts.retreat_dz);
-    for (what, used, tilt) in [
-        ("retreat", p.retreat_m, p.retreat_tilt_deg),
-        ("approach", p.approach_m, p.approach_tilt_deg),
+    for (what, used, tilt, cut) in [
+        ("retreat", p.retreat_m, p.retreat_tilt_deg, p.retreat_cut),
+        (
+            "approach",
+            p.approach_m,
+            p.approach_tilt_deg,
+            p.approach_cut,
+        ),
     ] {
-        if used < requested || tilt != 0.0 {
+        if let Some(cut) = cut {
             let turned = if tilt != 0.0 {
                 format!(", turned {tilt:+.0}° toward the pole's axis")
             } else {
@@ -213,9 +219,10 @@ fn plan_step_in_either_space(
             };
             spinner.0.suspend(|| {
                 eprintln!(
-                    "warning: step {}: the {:.0} mm straight {what} is blocked; {:.0} mm used{turned}",
+                    "warning: step {}: the {:.0} mm straight {what} is {}; {:.0} mm used{turned}",
                     r.id,
                     requested * 1e3,
+                    cut.describe(robot),
                     used * 1e3
                 )
             });
@@ -277,7 +284,9 @@ pub fn plan_file(
     }
 }
 
-pub fn summary_json(p: &StepPlan, gait: &str) -> serde_json::Value {
+pub fn summary_json(p: &StepPlan, gait: &str, robot: &Robot) -> serde_json::Value {
+    // Why the straight retreat/approach was not used, as the warning says it; null if it was.
+    let cut = |c: Option<OffsetCut>| c.map(|c| c.describe(robot));
     json!({
         "id": p.step.id,
         "gait": gait,
@@ -292,6 +301,8 @@ pub fn summary_json(p: &StepPlan, gait: &str) -> serde_json::Value {
         "approach_m": p.approach_m,
         "retreat_tilt_deg": p.retreat_tilt_deg,
         "approach_tilt_deg": p.approach_tilt_deg,
+        "retreat_cut": cut(p.retreat_cut),
+        "approach_cut": cut(p.approach_cut),
         "motion": p.motion,
     })
 }
@@ -322,7 +333,7 @@ pub fn run(
     }
     if json_out {
         print_json(
-            &json!({"ok": true, "out": out.map(|p| p.display().to_string()), "steps": plans.iter().zip(&sel.reqs).map(|(p, r)| summary_json(p, gait(&world, r))).collect::<Vec<_>>()}),
+            &json!({"ok": true, "out": out.map(|p| p.display().to_string()), "steps": plans.iter().zip(&sel.reqs).map(|(p, r)| summary_json(p, gait(&world, r), &robot)).collect::<Vec<_>>()}),
         );
     } else {
         for (p, r) in plans.iter().zip(&sel.reqs) {

@@ -116,8 +116,8 @@ pub enum PlanError {
     #[error(
         "step \"{step}\": no path found ({reason} after {iterations} iterations, {nodes} tree nodes; \
          edge interpolation failed {unreachable}× unreachable, {branch_jumps}× IK branch jump; \
-         {colliding} edges colliding){hemmed_in}; another --seed, more --max-iterations or the \
-         other --space may find one"
+         {colliding} edges colliding){notes}; another --seed, more \
+         --max-iterations or the other --space may find one"
     )]
     NoPath {
         step: String,
@@ -127,8 +127,9 @@ pub enum PlanError {
         unreachable: u64,
         branch_jumps: u64,
         colliding: u64,
-        /// Empty, or which end's tree never grew (`hemmed_in`).
-        hemmed_in: String,
+        /// Empty, or `"; …"` notes: which end's tree never grew (`hemmed_in`), and which
+        /// end's straight retreat or approach was not used, and why (`offsets_cut`).
+        notes: String,
     },
     #[error("step \"{step}\": internal error: {message}")]
     Internal { step: String, message: String },
@@ -165,6 +166,9 @@ pub struct StepPlan {
     /// (`OFFSET_TILTS_DEG`; 0 unless that direction was blocked).
     pub retreat_tilt_deg: f64,
     pub approach_tilt_deg: f64,
+    /// Why the requested straight retreat and approach were not used (`None`: they were).
+    pub retreat_cut: Option<OffsetCut>,
+    pub approach_cut: Option<OffsetCut>,
     /// World positions of the swing gripper along the executed plan.
     pub path_world: Vec<Vector3<f64>>,
     /// World positions of the start and goal trees' edges (swing gripper, parent → child).
@@ -216,11 +220,20 @@ fn offset_target(
 /// (eq. 5–7), validated like any edge: the longest of `OFFSET_FRACTIONS` that is free, in
 /// the first direction of `OFFSET_TILTS_DEG` that is free at that length.
 fn offset_segment(motion: &mut Motion<'_>, at: &State, offset: &Isometry3<f64>) -> Option<Offset> {
+    let target = |f: f64, tilt_deg: f64| {
+        let frame = offset_target(at, offset, f, tilt_deg);
+        Target::Pose {
+            p: frame.translation.vector,
+            n: nalgebra::Unit::new_unchecked(frame.rotation * Vector3::x()),
+            rot: Some(frame.rotation),
+        }
+    };
     // At length 0 there is no direction to turn.
     let mut tries = OFFSET_FRACTIONS.iter().flat_map(|&f| {
         let tilts: &[f64] = if f == 0.0 { &[0.0] } else { &OFFSET_TILTS_DEG };
         tilts.iter().map(move |&t| (f, t))
     });
+    let mut cut = None;
     tries.find_map(|(f, tilt_deg)| {
         if f == 0.0 {
             // No offset: IK would only add rounding.
@@ -229,21 +242,28 @@ fn offset_segment(motion: &mut Motion<'_>, at: &State, offset: &Isometry3<f64>) 
                 waypoints: vec![at.q],
                 length_m: 0.0,
                 tilt_deg,
+                cut,
             });
         }
-        let frame = offset_target(at, offset, f, tilt_deg);
-        let t = Target::Pose {
-            p: frame.translation.vector,
-            n: nalgebra::Unit::new_unchecked(frame.rotation * Vector3::x()),
-            rot: Some(frame.rotation),
-        };
+        let t = target(f, tilt_deg);
         let mut waypoints = vec![at.q];
-        let state = motion.edge(at, &t, &mut waypoints)?;
+        let Some(state) = motion.edge(at, &t, &mut waypoints) else {
+            if cut.is_none() {
+                cut = Some(if motion.realize(&t, at).is_none() {
+                    let (joint, margin_rad) = motion.robot.nearest_limit(&at.q[..motion.space.dof]);
+                    OffsetCut::OutOfReach { joint, margin_rad }
+                } else {
+                    OffsetCut::Blocked
+                });
+            }
+            return None;
+        };
         Some(Offset {
             state,
             waypoints,
             length_m: offset.translation.vector.norm() * f,
             tilt_deg,
+            cut,
         })
     })
 }
@@ -257,6 +277,44 @@ struct Offset {
     length_m: f64,
     /// Its direction's turn from the requested one toward the pole's axis (degrees).
     tilt_deg: f64,
+    /// Why the requested straight one was not used (`None`: it was).
+    cut: Option<OffsetCut>,
+}
+
+/// Why the requested straight retreat or approach of an IK branch was not used.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum OffsetCut {
+    /// Its end pose has no IK solution within the joint limits. `joint` is the one nearest
+    /// its limit at the foothold, `margin_rad` how far it is from it there: a foothold held
+    /// at a joint's limit cannot be left along the gripper axis.
+    OutOfReach { joint: usize, margin_rad: f64 },
+    /// It collides, or its IK chain breaks, on the way.
+    Blocked,
+}
+
+/// A joint within this of its limit at the foothold is named as the likely reason an offset
+/// is out of reach (degrees).
+const LIMIT_NOTE_DEG: f64 = 5.0;
+
+impl OffsetCut {
+    /// `"out of reach: joint t2 is 0.2° from its limit at the foothold"`, `"out of reach"`
+    /// or `"blocked"`.
+    pub fn describe(&self, robot: &Robot) -> String {
+        match *self {
+            OffsetCut::OutOfReach { joint, margin_rad } => {
+                let deg = margin_rad.to_degrees();
+                if deg < LIMIT_NOTE_DEG {
+                    format!(
+                        "out of reach: joint {} is {deg:.1}° from its limit at the foothold",
+                        robot.joints[joint].name
+                    )
+                } else {
+                    "out of reach".into()
+                }
+            }
+            OffsetCut::Blocked => "blocked".into(),
+        }
+    }
 }
 
 /// Fractions of the requested retreat/approach tried in turn. Where the full straight offset
@@ -470,6 +528,45 @@ fn hemmed_in(world: &World, req: &StepRequest, stats: &BiRrtStats) -> String {
         .unwrap_or_default()
 }
 
+/// `"; the straight 80 mm approach at the target foothold \"F2\" is out of reach (…; 0 mm
+/// used)"` for each end whose searched branches all had their straight offset refused, else
+/// empty. A foothold held at a joint's limit cannot be left along the gripper axis: there no
+/// seed helps, the foothold must move.
+fn offsets_cut(
+    robot: &Robot,
+    world: &World,
+    req: &StepRequest,
+    offsets: &Offsets,
+    requested_m: f64,
+) -> String {
+    let ends = [
+        ("retreat from", "initial", req.from),
+        ("approach at", "target", req.to),
+    ];
+    let mut text = String::new();
+    for (k, (what, end, foothold)) in ends.into_iter().enumerate() {
+        let planned = offsets.segments[k].iter().flatten().flatten();
+        // The longest offset of the end's searched branches, and why it is not the straight one.
+        let Some(o) = planned.max_by(|a, b| a.length_m.total_cmp(&b.length_m)) else {
+            continue;
+        };
+        let Some(cut) = o.cut else { continue };
+        let turned = if o.tilt_deg != 0.0 {
+            format!(", turned {:+.0}°", o.tilt_deg)
+        } else {
+            String::new()
+        };
+        text += &format!(
+            "; the straight {:.0} mm {what} the {end} foothold {:?} is {} ({:.0} mm used{turned})",
+            requested_m * 1e3,
+            world.footholds[foothold].id,
+            cut.describe(robot),
+            o.length_m * 1e3,
+        );
+    }
+    text
+}
+
 /// Plans one step. Deterministic for a given `rng` state.
 pub fn plan_step<R: Rng>(
     robot: &Robot,
@@ -581,14 +678,7 @@ pub fn plan_step<R: Rng>(
     // swing-gripper path on 4 of 5 seeds, where the mirror branch gives 0.9 m). The straight
     // retreat P → P′ and approach Q′ → Q of a branch are planned only when a pair first needs
     // them (half of that work went to branches never used: 9 % of a joint-space plan).
-    let limit_margin = |q: &[f64; MAX_DOF]| {
-        robot
-            .joints
-            .iter()
-            .zip(q)
-            .map(|(j, v)| (v - j.lower).min(j.upper - v))
-            .fold(f64::INFINITY, f64::min)
-    };
+    let limit_margin = |q: &[f64; MAX_DOF]| robot.nearest_limit(&q[..dof]).1;
     let mut pairs: Vec<(usize, usize, f64, f64)> = Vec::new();
     for (i, s) in offsets.ends[0].iter().enumerate() {
         for (j, g) in offsets.ends[1].iter().enumerate() {
@@ -673,7 +763,14 @@ pub fn plan_step<R: Rng>(
             unreachable: motion.stats.edges_unreachable,
             branch_jumps: motion.stats.edges_branch_jump,
             colliding: motion.stats.edges_colliding,
-            hemmed_in: hemmed_in(world, req, &total),
+            notes: hemmed_in(world, req, &total)
+                + &offsets_cut(
+                    robot,
+                    world,
+                    req,
+                    &offsets,
+                    offset.translation.vector.norm(),
+                ),
         });
     };
     let Smoothed {
@@ -767,6 +864,8 @@ pub fn plan_step<R: Rng>(
         approach_m: offsets.planned(1, j).length_m,
         retreat_tilt_deg: offsets.planned(0, i).tilt_deg,
         approach_tilt_deg: offsets.planned(1, j).tilt_deg,
+        retreat_cut: offsets.planned(0, i).cut,
+        approach_cut: offsets.planned(1, j).cut,
         path_world,
         tree_edges_world,
     })

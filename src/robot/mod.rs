@@ -436,6 +436,17 @@ impl Robot {
         s.iter().map(|q| q[..self.dof()].to_vec()).collect()
     }
 
+    /// The joint of `q` nearest its URDF position limit, and how far from it (rad).
+    pub fn nearest_limit(&self, q: &[f64]) -> (usize, f64) {
+        self.joints
+            .iter()
+            .zip(q)
+            .map(|(j, v)| (v - j.lower).min(j.upper - v))
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or((0, f64::INFINITY))
+    }
+
     /// Whether `q` is within the URDF position limits.
     pub fn within_limits(&self, q: &[f64]) -> bool {
         q.iter()
