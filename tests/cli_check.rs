@@ -114,3 +114,49 @@ fn an_unreachable_5d_foothold_is_reported_with_the_gamma_that_reaches_it() {
         "{stderr}"
     );
 }
+
+/// `check` says, before any planning, where the planner cannot take the requested straight
+/// retreat or approach and why: at a foothold held 0.2° from joint t2's limit (a generated
+/// lattice step) the straight approach is out of reach and none is left; on the shipped worlds
+/// every end's straight retreat and approach is free.
+#[test]
+fn check_reports_an_approach_out_of_reach_at_a_joint_limit() {
+    let run = |world: &str, json: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_trussclimb"));
+        c.args(["check", world]);
+        if json {
+            c.arg("--json");
+        }
+        let out = c.output().unwrap();
+        assert!(out.status.success(), "{world}");
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/approach_at_joint_limit.toml"
+    );
+    let text = run(fixture, false);
+    assert!(
+        text.contains(
+            "approach 0 mm (the straight 80 mm one is out of reach: joint t2 is 0.2° from its \
+             limit at the foothold)"
+        ),
+        "{text}"
+    );
+    let js: serde_json::Value = serde_json::from_str(&run(fixture, true)).unwrap();
+    let ends = js["steps"][0]["ends"].as_array().unwrap();
+    assert_eq!(ends[0]["offset"]["kind"], "retreat");
+    assert_eq!(ends[0]["offset"]["length_m"], 0.04);
+    assert_eq!(ends[0]["offset"]["cut"], "out of reach");
+    assert_eq!(ends[1]["offset"]["kind"], "approach");
+    assert_eq!(ends[1]["offset"]["length_m"], 0.0);
+    for world in ["paper-5d", "paper-6d", "climb-5d", "climb-6d"] {
+        let js: serde_json::Value = serde_json::from_str(&run(world, true)).unwrap();
+        for s in js["steps"].as_array().unwrap() {
+            for e in s["ends"].as_array().unwrap() {
+                assert_eq!(e["offset"]["length_m"], 0.08, "{world} {}", s["id"]);
+                assert!(e["offset"]["cut"].is_null(), "{world} {}", s["id"]);
+            }
+        }
+    }
+}

@@ -7,6 +7,8 @@ use serde_json::json;
 
 use super::{load, print_json};
 use trussclimb::collision::{Checker, DEFAULT_MARGIN, Hit};
+use trussclimb::plan::step::longest_offset;
+use trussclimb::plan::{PlanOptions, StepRequest};
 use trussclimb::robot::reached_at_gammas_text;
 
 pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
@@ -16,12 +18,14 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
     }
     let mut steps = Vec::new();
     let mut all_ok = true;
+    let opts = PlanOptions::default();
     for s in &world.steps {
         let mut checker = Checker::new(&robot, &world, s.base_gripper, s.base, DEFAULT_MARGIN);
+        let req = StepRequest::from_step(s);
         let inv = world.footholds[s.base].frame.inverse();
         let mut ends = Vec::new();
         let mut step_ok = true;
-        for (end, fh) in [("from", s.from), ("to", s.to)] {
+        for (k, (end, fh)) in [("from", s.from), ("to", s.to)].into_iter().enumerate() {
             let target = inv * world.footholds[fh].frame;
             let sols = robot.ik_all(s.base_gripper, &target);
             let free = sols
@@ -65,11 +69,17 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
                 let f = &world.footholds;
                 robot.reaching_gammas_deg(s.base_gripper, &f[s.base].frame, &f[fh].frame)
             });
+            // The retreat (from) or approach (to) the planner would take, where it is not the
+            // requested straight one: a foothold held at a joint's limit shows here.
+            let offset = longest_offset(&robot, &world, &req, &opts, k).map(|o| {
+                json!({"kind": if k == 0 { "retreat" } else { "approach" }, "length_m": o.length_m,
+                "tilt_deg": o.tilt_deg, "cut": o.cut.map(|c| c.describe(&robot))})
+            });
             ends.push(
                 json!({"end": end, "foothold": world.footholds[fh].id, "ik_solutions": sols.len(),
                 "collision_free": free, "best_clearance_m": best, "closest_pair": pair.unwrap_or_default(),
                 "best_pole_clearance_m": best_pole, "closest_pole_pair": pole_pair.unwrap_or_default(),
-                "reaching_gamma_deg": reaching_gammas}),
+                "reaching_gamma_deg": reaching_gammas, "offset": offset}),
             );
         }
         all_ok &= step_ok;
@@ -113,8 +123,22 @@ pub fn run(world: &Option<String>, json_out: bool) -> Result<ExitCode> {
                         .collect();
                     let hint = reached_at_gammas_text(&gammas)
                         .map_or(String::new(), |h| format!(" ({h})"));
+                    let o = &e["offset"];
+                    let cut = match o["cut"].as_str() {
+                        Some(cut) => format!(
+                            ", {} {:.0} mm{} (the straight {:.0} mm one is {cut})",
+                            o["kind"].as_str().unwrap_or(""),
+                            o["length_m"].as_f64().unwrap_or(0.0) * 1e3,
+                            match o["tilt_deg"].as_f64() {
+                                Some(t) if t != 0.0 => format!(" turned {t:+.0}°"),
+                                _ => String::new(),
+                            },
+                            opts.retreat_dx.hypot(opts.retreat_dz) * 1e3,
+                        ),
+                        None => String::new(),
+                    };
                     format!(
-                        "{} {}: {} IK, {} free, clearance {}, to the poles {}{hint}",
+                        "{} {}: {} IK, {} free, clearance {}, to the poles {}{cut}{hint}",
                         e["end"].as_str().unwrap_or(""),
                         e["foothold"].as_str().unwrap_or(""),
                         e["ik_solutions"],

@@ -268,6 +268,60 @@ fn offset_segment(motion: &mut Motion<'_>, at: &State, offset: &Isometry3<f64>) 
     })
 }
 
+/// The state of IK solution `q` at a foothold whose grasp frame (in the base frame) is
+/// `frame`: the frame itself rather than the FK of `q`, which differs in the last bits.
+fn foothold_state(motion: &Motion<'_>, frame: &Isometry3<f64>, q: &[f64]) -> State {
+    State {
+        rot: frame.rotation,
+        p: frame.translation.vector,
+        ..motion.state_from_q(q)
+    }
+}
+
+/// The retreat or approach `plan_step` would take at a foothold, as `check` reports it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OffsetUsed {
+    /// Its length (m).
+    pub length_m: f64,
+    /// Its direction's turn from the requested one toward the pole's axis (degrees).
+    pub tilt_deg: f64,
+    /// Why the requested straight one was not used (`None`: it was).
+    pub cut: Option<OffsetCut>,
+}
+
+/// The longest retreat (`end` 0, at `req.from`) or approach (`end` 1, at `req.to`) over the
+/// collision-free IK branches of that foothold, each planned as `plan_step` plans it;
+/// `None` where no branch is free.
+pub fn longest_offset(
+    robot: &Robot,
+    world: &World,
+    req: &StepRequest,
+    opts: &PlanOptions,
+    end: usize,
+) -> Option<OffsetUsed> {
+    let checker = Checker::new(robot, world, req.base, req.base_foothold, opts.margin);
+    let mut motion = Motion::new(robot, checker, Space::new(robot, opts.space), opts.motion);
+    let offset = Isometry3::translation(opts.retreat_dx, 0.0, opts.retreat_dz);
+    let fh = if end == 0 { req.from } else { req.to };
+    let frame = world.footholds[req.base_foothold].frame.inverse() * world.footholds[fh].frame;
+    robot
+        .ik_all(req.base, &frame)
+        .iter()
+        .filter_map(|q| {
+            if !motion.collision_free(q) {
+                return None;
+            }
+            let at = foothold_state(&motion, &frame, q);
+            offset_segment(&mut motion, &at, &offset)
+        })
+        .max_by(Offset::cmp_usefulness)
+        .map(|o| OffsetUsed {
+            length_m: o.length_m,
+            tilt_deg: o.tilt_deg,
+            cut: o.cut,
+        })
+}
+
 /// A retreat or approach (eq. 5–7): the offset state, the waypoints from the foothold to it.
 #[derive(Clone)]
 struct Offset {
@@ -279,6 +333,15 @@ struct Offset {
     tilt_deg: f64,
     /// Why the requested straight one was not used (`None`: it was).
     cut: Option<OffsetCut>,
+}
+
+impl Offset {
+    /// Longer first, then the requested straight one before a turned one of that length.
+    fn cmp_usefulness(a: &Offset, b: &Offset) -> std::cmp::Ordering {
+        a.length_m
+            .total_cmp(&b.length_m)
+            .then(a.cut.is_none().cmp(&b.cut.is_none()))
+    }
 }
 
 /// Why the requested straight retreat or approach of an IK branch was not used.
@@ -547,7 +610,7 @@ fn offsets_cut(
     for (k, (what, end, foothold)) in ends.into_iter().enumerate() {
         let planned = offsets.segments[k].iter().flatten().flatten();
         // The longest offset of the end's searched branches, and why it is not the straight one.
-        let Some(o) = planned.max_by(|a, b| a.length_m.total_cmp(&b.length_m)) else {
+        let Some(o) = planned.max_by(|a, b| Offset::cmp_usefulness(a, b)) else {
             continue;
         };
         let Some(cut) = o.cut else { continue };
@@ -649,11 +712,7 @@ pub fn plan_step<R: Rng>(
             });
         }
         for q in &sols {
-            offsets.ends[k].push(State {
-                rot: frame.rotation,
-                p: frame.translation.vector,
-                ..motion.state_from_q(q)
-            });
+            offsets.ends[k].push(foothold_state(&motion, &frame, q));
         }
         offsets.free[k] = vec![None; sols.len()];
         offsets.segments[k] = vec![None; sols.len()];
