@@ -593,8 +593,8 @@ fn hemmed_in(world: &World, req: &StepRequest, stats: &BiRrtStats) -> String {
 
 /// `"; the straight 80 mm approach at the target foothold \"F2\" is out of reach (…; 0 mm
 /// used)"` for each end whose searched branches all had their straight offset refused, else
-/// empty. A foothold held at a joint's limit cannot be left along the gripper axis: there no
-/// seed helps, the foothold must move.
+/// empty. A foothold held at a joint's limit cannot be left along the gripper axis: another
+/// seed rarely helps there, moving the foothold does.
 fn offsets_cut(
     robot: &Robot,
     world: &World,
