@@ -5,7 +5,7 @@
 use super::clearance::{ClearanceModel, RunClearance};
 use super::contacts::{Contact, EventLog, NearMiss, Other, Owner, classify};
 use super::convert::{to_isometry, to_pose};
-use super::model::{LinkChain, UrdfTree};
+use super::model::{LinkChain, UrdfTree, mass_properties};
 use super::{SimConfig, SimError};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
@@ -157,6 +157,8 @@ impl Simulation {
 
         let options = UrdfLoaderOptions {
             make_roots_fixed: true,
+            // Set below from the URDF by `model::mass_properties` (see there why).
+            apply_imported_mass_props: false,
             // A sleeping multibody ignores new motor targets.
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             collider_blueprint: ColliderBuilder::default()
@@ -178,6 +180,10 @@ impl Simulation {
         for (link, &t) in urdf_robot.links.iter_mut().zip(&body_links) {
             link.body
                 .set_position(to_pose(&(root_world * tree.zero[t])), false);
+            link.body.set_additional_mass_properties(
+                mass_properties(&model.urdf.links[t].inertial),
+                false,
+            );
         }
         let joint_info: Vec<(String, bool)> = urdf_robot
             .joints
@@ -658,6 +664,42 @@ impl Simulation {
                 (m_eff * a).clamp(-slot.effort, slot.effort)
             })
             .collect()
+    }
+
+    /// The joint-space inertia M(q) at the current configuration (URDF joint order), as
+    /// rapier's multibody assembles it: the inverse of its factored mass matrix at dt = 0 (no
+    /// damping term). For checking rapier's dynamics against an independent model; the next
+    /// step assembles its own.
+    pub fn joint_space_inertia(&mut self) -> Result<nalgebra::DMatrix<f64>, SimError> {
+        let Simulation {
+            pipeline,
+            mb_handle,
+            joints,
+            ..
+        } = self;
+        let (mb, _) = pipeline
+            .multibody_joints
+            .get_mut(*mb_handle)
+            .expect("the multibody handle is checked at construction");
+        // Forward kinematics, then the mass matrix and its LU at dt = 0.
+        mb.dof_inverse_inertia(&pipeline.bodies);
+        let n = joints.len();
+        let mut inverse = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for (a, slot) in joints.iter().enumerate() {
+            let mut e = nalgebra::DVector::<f32>::zeros(mb.ndofs());
+            e[slot.assembly_id] = 1.0;
+            if !mb.inv_augmented_mass().solve_mut(&mut e) {
+                return Err(SimError::Model(
+                    "the multibody's mass matrix is singular".into(),
+                ));
+            }
+            for (b, other) in joints.iter().enumerate() {
+                inverse[(b, a)] = e[other.assembly_id] as f64;
+            }
+        }
+        inverse
+            .try_inverse()
+            .ok_or_else(|| SimError::Model("the multibody's mass matrix is singular".into()))
     }
 
     /// World poses of the reported links (original URDF frames), in `link_names` order.
