@@ -19,7 +19,9 @@ fn reference_inertia(robot: &Robot, base: Gripper, q: &[f64]) -> DMatrix<f64> {
     let n = q.len();
     let h = 1e-5;
     let poses_at = |dq: &[f64]| robot.link_poses(base, dq);
-    let plus_minus: Vec<(Vec<Isometry3<f64>>, Vec<Isometry3<f64>>)> = (0..n)
+    // Link poses at q ± h along each joint.
+    type Poses = Vec<Isometry3<f64>>;
+    let plus_minus: Vec<(Poses, Poses)> = (0..n)
         .map(|j| {
             let (mut a, mut b) = (q.to_vec(), q.to_vec());
             a[j] += h;
