@@ -7,19 +7,14 @@ use rand_chacha::ChaCha8Rng;
 use trussclimb::robot::{Robot, RobotKind, planar_grasp_gammas};
 use trussclimb::world::{Gripper, grasp_rotation};
 
+mod common;
+use common::random_q;
+
 fn robots() -> Vec<Robot> {
     vec![
         Robot::builtin("climbot5d").unwrap(),
         Robot::builtin("climbot6d").unwrap(),
     ]
-}
-
-fn random_q(robot: &Robot, rng: &mut ChaCha8Rng) -> Vec<f64> {
-    robot
-        .joints
-        .iter()
-        .map(|j| rng.gen_range(j.lower..j.upper))
-        .collect()
 }
 
 fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {

@@ -7,6 +7,9 @@ use trussclimb::robot::Robot;
 use trussclimb::sim::{SimConfig, Simulation, verify};
 use trussclimb::world::{Gripper, World};
 
+mod common;
+use common::random_q;
+
 /// A horizontal pole along x at z = 1 with a grasp whose approach axis points along −y:
 /// at q = 0 the robot sticks out horizontally, the worst gravity load on the T joints.
 const WORLD: &str = r#"
@@ -92,7 +95,7 @@ fn climbot6d_held_under_gravity_tracks_within_2mm_for_either_base() {
 
 #[test]
 fn planned_swing_pose_matches_rapiers_kinematics_and_the_robot_fk_for_random_q() {
-    use rand::{Rng, SeedableRng};
+    use rand::SeedableRng;
     let world = world();
     let frame = world.footholds[0].frame;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
@@ -102,11 +105,7 @@ fn planned_swing_pose_matches_rapiers_kinematics_and_the_robot_fk_for_random_q()
         for base in [Gripper::G1, Gripper::G2] {
             let mut sim = Simulation::new(&robot, &world, base, 0, &SimConfig::default()).unwrap();
             for _ in 0..50 {
-                let q: Vec<f64> = robot
-                    .joints
-                    .iter()
-                    .map(|j| rng.gen_range(j.lower..j.upper))
-                    .collect();
+                let q = random_q(&robot, &mut rng);
                 // Set kinematically: rapier's multibody FK places the bodies.
                 sim.set_configuration(&q).unwrap();
                 let planned = sim.swing_grasp_pose_at(&q).unwrap();

@@ -93,6 +93,8 @@ struct JointSlot {
     link_id: usize,
     assembly_id: usize,
     effort: f64,
+    /// The URDF's joint damping, N·m·s/rad.
+    damping: f64,
 }
 
 /// A moving joint's URDF name and position limits (radians; ±∞ for a continuous joint).
@@ -312,10 +314,21 @@ impl Simulation {
                     "joint `{name}` has no effort limit"
                 )));
             }
+            // rapier gives every multibody dof a damping of 0.1 N·m·s/rad unless told: the
+            // URDF's `<dynamics damping>` (none: 0) is what the robot has.
+            let damping = urdf_joint
+                .and_then(|j| j.dynamics.as_ref())
+                .map_or(0.0, |d| d.damping);
+            if !(damping.is_finite() && damping >= 0.0) {
+                return Err(SimError::Model(format!(
+                    "joint `{name}` has a damping of {damping} (needs a finite value >= 0)"
+                )));
+            }
             joints.push(JointSlot {
                 link_id,
                 assembly_id: 0,
                 effort,
+                damping,
             });
             let (lower, upper) = match urdf_joint {
                 Some(j) if j.joint_type != urdf_rs::JointType::Continuous => {
@@ -471,6 +484,15 @@ impl Simulation {
         }
         for (j, a) in sim.joints.iter_mut().zip(ids) {
             j.assembly_id = a;
+        }
+        let damping: Vec<(usize, f32)> = sim
+            .joints
+            .iter()
+            .map(|j| (j.assembly_id, j.damping as f32))
+            .collect();
+        let (mb, _) = sim.multibody_mut();
+        for (dof, d) in damping {
+            mb.damping_mut()[dof] = d;
         }
         let zeros = vec![0.0; sim.joints.len()];
         sim.set_configuration(&zeros)?;
@@ -671,18 +693,14 @@ impl Simulation {
     /// damping term). For checking rapier's dynamics against an independent model; the next
     /// step assembles its own.
     pub fn joint_space_inertia(&mut self) -> Result<nalgebra::DMatrix<f64>, SimError> {
-        let Simulation {
-            pipeline,
-            mb_handle,
-            joints,
-            ..
-        } = self;
-        let (mb, _) = pipeline
+        let (mb, _) = self
+            .pipeline
             .multibody_joints
-            .get_mut(*mb_handle)
+            .get_mut(self.mb_handle)
             .expect("the multibody handle is checked at construction");
         // Forward kinematics, then the mass matrix and its LU at dt = 0.
-        mb.dof_inverse_inertia(&pipeline.bodies);
+        mb.dof_inverse_inertia(&self.pipeline.bodies);
+        let joints = &self.joints;
         let n = joints.len();
         let mut inverse = nalgebra::DMatrix::<f64>::zeros(n, n);
         for (a, slot) in joints.iter().enumerate() {

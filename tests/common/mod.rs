@@ -9,6 +9,15 @@ use trussclimb::robot::Robot;
 use trussclimb::robot::capsule::Shape;
 use trussclimb::world::{Pole, PoleShape, World};
 
+/// A configuration drawn uniformly within the URDF joint limits.
+pub fn random_q(robot: &Robot, rng: &mut impl rand::Rng) -> Vec<f64> {
+    robot
+        .joints
+        .iter()
+        .map(|j| rng.gen_range(j.lower..j.upper))
+        .collect()
+}
+
 /// A world (built-in name or path) with its robot.
 pub fn load(name: &str) -> (World, Robot) {
     let w = World::load(name).unwrap();
