@@ -209,6 +209,10 @@ fn broken_urdfs_and_truncated_recordings_are_bad_input_with_exit_2() {
         ),
         ("NaN inertia", urdf.replace("ixx=\"0.01\"", "ixx=\"nan\"")),
         (
+            "negative damping",
+            urdf.replace("damping=\"0.1\"", "damping=\"-1\""),
+        ),
+        (
             "NaN visual",
             urdf.replace(
                 "<visual name=\"tube\">\n      <origin xyz=\"0 0 0.15\" rpy=\"0 0 0\"/>",

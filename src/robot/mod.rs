@@ -267,6 +267,14 @@ impl Robot {
                             j.name
                         )));
                     }
+                    // The simulation gives it to rapier as the joint's viscous damping.
+                    let damping = j.dynamics.as_ref().map_or(0.0, |d| d.damping);
+                    if !(damping.is_finite() && damping >= 0.0) {
+                        return Err(model_err(format!(
+                            "joint \"{}\": <dynamics damping> must be finite and >= 0 (got {damping})",
+                            j.name
+                        )));
+                    }
                     joints.push(JointInfo {
                         name: j.name.clone(),
                         lower: lim.lower,
