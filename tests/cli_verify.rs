@@ -213,6 +213,10 @@ fn broken_urdfs_and_truncated_recordings_are_bad_input_with_exit_2() {
             urdf.replace("damping=\"0.1\"", "damping=\"-1\""),
         ),
         (
+            "NaN friction",
+            urdf.replace("friction=\"0\"", "friction=\"nan\""),
+        ),
+        (
             "NaN visual",
             urdf.replace(
                 "<visual name=\"tube\">\n      <origin xyz=\"0 0 0.15\" rpy=\"0 0 0\"/>",

@@ -202,3 +202,57 @@ fn a_free_swing_under_gravity_loses_its_energy_only_to_the_urdf_joint_damping() 
         );
     }
 }
+
+#[test]
+fn urdf_joint_friction_holds_the_arm_that_gravity_would_swing() {
+    // The free swing above (Climbot-5D, base g1), with the URDF's `<dynamics friction>` set
+    // on every joint. rapier's dry friction is a velocity constraint solved with the others,
+    // so far above the gravity torque a joint still creeps (measured in 0.2 s: 0.55 rad
+    // without friction, 0.21 rad at 5 N·m, 0.025 rad at 1000 N·m; 0.0068 rad with 4 solver
+    // iterations, 0.0017 with 16).
+    let world = trussclimb::world::World::from_str(
+        common::SWING_WORLD,
+        "swing.toml",
+        std::path::Path::new("."),
+    )
+    .unwrap();
+    let cfg = SimConfig {
+        effort_scale: 1e-12,
+        ..SimConfig::default()
+    };
+    let urdf = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/climbot5d.urdf"))
+        .unwrap();
+    let mut moved = Vec::new();
+    for friction in ["0", "5", "1000"] {
+        let text = urdf.replace("friction=\"0\"", &format!("friction=\"{friction}\""));
+        assert!(friction == "0" || text != urdf, "the edit applies");
+        let robot = Robot::from_urdf_str(&text, "climbot5d").unwrap();
+        let mut sim = Simulation::new(&robot, &world, Gripper::G1, 0, &cfg).unwrap();
+        let q0: Vec<f64> = (0..robot.dof())
+            .map(|j| if j == 0 { 0.3 } else { 0.2 })
+            .collect();
+        sim.set_configuration(&q0).unwrap();
+        let zero = vec![0.0; q0.len()];
+        for _ in 0..200 {
+            let q = sim.joint_positions();
+            sim.step(&q, &zero).unwrap();
+        }
+        let q = sim.joint_positions();
+        let dq = q
+            .iter()
+            .zip(&q0)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        println!("friction {friction} N·m: largest joint motion in 0.2 s {dq:.2e} rad");
+        moved.push(dq);
+    }
+    assert!(moved[0] > 0.1, "without friction the arm swings: {moved:?}");
+    assert!(
+        moved[1] > 1e-3 && moved[1] < 0.9 * moved[0],
+        "a small friction slows it: {moved:?}"
+    );
+    assert!(
+        moved[2] < 0.1 * moved[0],
+        "a large friction all but holds it: {moved:?}"
+    );
+}

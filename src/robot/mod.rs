@@ -267,13 +267,18 @@ impl Robot {
                             j.name
                         )));
                     }
-                    // The simulation gives it to rapier as the joint's viscous damping.
-                    let damping = j.dynamics.as_ref().map_or(0.0, |d| d.damping);
-                    if !(damping.is_finite() && damping >= 0.0) {
-                        return Err(model_err(format!(
-                            "joint \"{}\": <dynamics damping> must be finite and >= 0 (got {damping})",
-                            j.name
-                        )));
+                    // The simulation gives them to rapier as the joint's viscous damping and
+                    // dry (Coulomb) friction.
+                    let dynamics = j.dynamics.as_ref();
+                    let damping = dynamics.map_or(0.0, |d| d.damping);
+                    let friction = dynamics.map_or(0.0, |d| d.friction);
+                    for (what, value) in [("damping", damping), ("friction", friction)] {
+                        if !(value.is_finite() && value >= 0.0) {
+                            return Err(model_err(format!(
+                                "joint \"{}\": <dynamics {what}> must be finite and >= 0 (got {value})",
+                                j.name
+                            )));
+                        }
                     }
                     joints.push(JointInfo {
                         name: j.name.clone(),

@@ -95,6 +95,8 @@ struct JointSlot {
     effort: f64,
     /// The URDF's joint damping, N·m·s/rad.
     damping: f64,
+    /// The URDF's joint (dry, Coulomb) friction, N·m.
+    friction: f64,
 }
 
 /// A moving joint's URDF name and position limits (radians; ±∞ for a continuous joint).
@@ -315,20 +317,23 @@ impl Simulation {
                 )));
             }
             // rapier gives every multibody dof a damping of 0.1 N·m·s/rad unless told: the
-            // URDF's `<dynamics damping>` (none: 0) is what the robot has.
-            let damping = urdf_joint
-                .and_then(|j| j.dynamics.as_ref())
-                .map_or(0.0, |d| d.damping);
-            if !(damping.is_finite() && damping >= 0.0) {
-                return Err(SimError::Model(format!(
-                    "joint `{name}` has a damping of {damping} (needs a finite value >= 0)"
-                )));
+            // URDF's `<dynamics damping>` and `friction` (none: 0) are what the robot has.
+            let dynamics = urdf_joint.and_then(|j| j.dynamics.as_ref());
+            let damping = dynamics.map_or(0.0, |d| d.damping);
+            let friction = dynamics.map_or(0.0, |d| d.friction);
+            for (what, value) in [("damping", damping), ("friction", friction)] {
+                if !(value.is_finite() && value >= 0.0) {
+                    return Err(SimError::Model(format!(
+                        "joint `{name}` has a {what} of {value} (needs a finite value >= 0)"
+                    )));
+                }
             }
             joints.push(JointSlot {
                 link_id,
                 assembly_id: 0,
                 effort,
                 damping,
+                friction,
             });
             let (lower, upper) = match urdf_joint {
                 Some(j) if j.joint_type != urdf_rs::JointType::Continuous => {
@@ -485,14 +490,15 @@ impl Simulation {
         for (j, a) in sim.joints.iter_mut().zip(ids) {
             j.assembly_id = a;
         }
-        let damping: Vec<(usize, f32)> = sim
+        let dynamics: Vec<(usize, f32, f32)> = sim
             .joints
             .iter()
-            .map(|j| (j.assembly_id, j.damping as f32))
+            .map(|j| (j.assembly_id, j.damping as f32, j.friction as f32))
             .collect();
         let (mb, _) = sim.multibody_mut();
-        for (dof, d) in damping {
-            mb.damping_mut()[dof] = d;
+        for (dof, damping, friction) in dynamics {
+            mb.damping_mut()[dof] = damping;
+            mb.frictions_mut()[dof] = friction;
         }
         let zeros = vec![0.0; sim.joints.len()];
         sim.set_configuration(&zeros)?;
