@@ -89,6 +89,15 @@ const HELD_POLE_GROUPS: InteractionGroups = InteractionGroups::new(
     InteractionTestMode::And,
 );
 
+/// Bodies past this many keep only the base gripper's and held pole's groups (rapier drops
+/// their adjacent pairs itself, a little later): groups 4..32 are one body's each.
+const MAX_BODY_GROUPS: usize = 28;
+
+/// The collision group of body `k` (< [`MAX_BODY_GROUPS`]).
+fn body_group(k: usize) -> Group {
+    Group::from_bits_truncate(1 << (4 + k))
+}
+
 struct JointSlot {
     link_id: usize,
     assembly_id: usize,
@@ -428,6 +437,39 @@ impl Simulation {
         }
         if held_pole.is_some_and(|p| p >= poles.len()) {
             return Err(SimError::Model("held pole index out of range".into()));
+        }
+        let in_base = |k: usize| bodies[k].group == bodies[base_body].group;
+        if bodies.len() <= MAX_BODY_GROUPS {
+            // Adjacent bodies never form a narrow-phase pair either (rapier would test and
+            // drop each such pair every step): body k is in group `body_group(k)` only and
+            // ignores its neighbours' groups; the base gripper's bodies also ignore group 3,
+            // and the held pole (group 3) ignores theirs.
+            let base_groups = (0..bodies.len())
+                .filter(|&k| in_base(k))
+                .fold(Group::empty(), |g, k| g | body_group(k));
+            for (&h, &owner) in &owners {
+                let groups = match owner {
+                    Owner::Body(k) => {
+                        let mut filter = Group::ALL;
+                        for (b, &adj) in adjacent[k].iter().enumerate() {
+                            if adj && b != k {
+                                filter -= body_group(b);
+                            }
+                        }
+                        if in_base(k) {
+                            filter -= Group::GROUP_3;
+                        }
+                        InteractionGroups::new(body_group(k), filter, InteractionTestMode::And)
+                    }
+                    Owner::Pole(p) if held_pole == Some(p) => InteractionGroups::new(
+                        Group::GROUP_3,
+                        Group::ALL - base_groups,
+                        InteractionTestMode::And,
+                    ),
+                    Owner::Pole(_) => continue,
+                };
+                pipeline.colliders[h].set_collision_groups(groups);
+            }
         }
         let clearance = ClearanceModel::new(
             robot_colliders,
