@@ -119,17 +119,33 @@ fn energy(robot: &Robot, base: Gripper, frame: &Isometry3<f64>, q: &[f64], qd: &
     kinetic + potential
 }
 
+/// A horizontal pole held at foothold 0, for the arm to swing from.
+fn swing_world() -> trussclimb::world::World {
+    trussclimb::world::World::from_str(common::SWING_WORLD, "swing.toml", std::path::Path::new("."))
+        .unwrap()
+}
+
+/// The arm sticking out sideways from the swing world's pole: the simulation and its start.
+fn start_swing(
+    robot: &Robot,
+    world: &trussclimb::world::World,
+    base: Gripper,
+    cfg: &SimConfig,
+) -> (Simulation, Vec<f64>) {
+    let mut sim = Simulation::new(robot, world, base, 0, cfg).unwrap();
+    let q0: Vec<f64> = (0..robot.dof())
+        .map(|j| if j == 0 { 0.3 } else { 0.2 })
+        .collect();
+    sim.set_configuration(&q0).unwrap();
+    (sim, q0)
+}
+
 #[test]
 fn a_free_swing_under_gravity_loses_its_energy_only_to_the_urdf_joint_damping() {
     // A horizontal pole held with the arm sticking out sideways; motors off (their torque
     // bound scaled to nothing): the arm falls and swings, and its energy goes only into the
     // URDF's joint damping, Σ d q̇² dt.
-    let world = trussclimb::world::World::from_str(
-        common::SWING_WORLD,
-        "swing.toml",
-        std::path::Path::new("."),
-    )
-    .unwrap();
+    let world = swing_world();
     let frame = world.footholds[0].frame;
     // Per robot and base: the balance's worst error at dt = 1 ms and at 0.25 ms.
     let mut off: Vec<(String, f64, f64)> = Vec::new();
@@ -150,11 +166,7 @@ fn a_free_swing_under_gravity_loses_its_energy_only_to_the_urdf_joint_damping() 
                 })
                 .collect();
             for base in [Gripper::G1, Gripper::G2] {
-                let mut sim = Simulation::new(&robot, &world, base, 0, &cfg).unwrap();
-                let q0: Vec<f64> = (0..robot.dof())
-                    .map(|j| if j == 0 { 0.3 } else { 0.2 })
-                    .collect();
-                sim.set_configuration(&q0).unwrap();
+                let (mut sim, q0) = start_swing(&robot, &world, base, &cfg);
                 let zero = vec![0.0; q0.len()];
                 let e0 = energy(&robot, base, &frame, &q0, &zero);
                 let (mut dissipated, mut worst, mut most_kinetic) = (0.0, 0.0f64, 0.0f64);
@@ -210,12 +222,7 @@ fn urdf_joint_friction_holds_the_arm_that_gravity_would_swing() {
     // so far above the gravity torque a joint still creeps (measured in 0.2 s: 0.55 rad
     // without friction, 0.21 rad at 5 N·m, 0.025 rad at 1000 N·m; 0.0068 rad with 4 solver
     // iterations, 0.0017 with 16).
-    let world = trussclimb::world::World::from_str(
-        common::SWING_WORLD,
-        "swing.toml",
-        std::path::Path::new("."),
-    )
-    .unwrap();
+    let world = swing_world();
     let cfg = SimConfig {
         effort_scale: 1e-12,
         ..SimConfig::default()
@@ -227,11 +234,7 @@ fn urdf_joint_friction_holds_the_arm_that_gravity_would_swing() {
         let text = urdf.replace("friction=\"0\"", &format!("friction=\"{friction}\""));
         assert!(friction == "0" || text != urdf, "the edit applies");
         let robot = Robot::from_urdf_str(&text, "climbot5d").unwrap();
-        let mut sim = Simulation::new(&robot, &world, Gripper::G1, 0, &cfg).unwrap();
-        let q0: Vec<f64> = (0..robot.dof())
-            .map(|j| if j == 0 { 0.3 } else { 0.2 })
-            .collect();
-        sim.set_configuration(&q0).unwrap();
+        let (mut sim, q0) = start_swing(&robot, &world, Gripper::G1, &cfg);
         let zero = vec![0.0; q0.len()];
         for _ in 0..200 {
             let q = sim.joint_positions();
