@@ -77,7 +77,8 @@ impl PoleGeom {
 /// The base gripper and the pole it holds never form a narrow-phase pair (they are exempt
 /// from contact reporting, and both are fixed): the base is in group 2 only and ignores
 /// group 3, the held pole is in group 3 only and ignores group 2; everything else is in the
-/// default group 1 and sees all.
+/// default group 1 and sees all. With at most [`MAX_BODY_GROUPS`] bodies, each body gets a
+/// group of its own instead, which also keeps adjacent bodies apart (see `Simulation::new`).
 const BASE_GRIPPER_GROUPS: InteractionGroups = InteractionGroups::new(
     Group::GROUP_2,
     Group::ALL.difference(Group::GROUP_3),
