@@ -74,29 +74,59 @@ impl PoleGeom {
     }
 }
 
-/// The base gripper and the pole it holds never form a narrow-phase pair (they are exempt
-/// from contact reporting, and both are fixed): the base is in group 2 only and ignores
-/// group 3, the held pole is in group 3 only and ignores group 2; everything else is in the
-/// default group 1 and sees all. With at most [`MAX_BODY_GROUPS`] bodies, each body gets a
-/// group of its own instead, which also keeps adjacent bodies apart (see `Simulation::new`).
-const BASE_GRIPPER_GROUPS: InteractionGroups = InteractionGroups::new(
-    Group::GROUP_2,
-    Group::ALL.difference(Group::GROUP_3),
-    InteractionTestMode::And,
-);
-const HELD_POLE_GROUPS: InteractionGroups = InteractionGroups::new(
-    Group::GROUP_3,
-    Group::ALL.difference(Group::GROUP_2),
-    InteractionTestMode::And,
-);
-
-/// Bodies past this many keep only the base gripper's and held pole's groups (rapier drops
-/// their adjacent pairs itself, a little later): groups 4..32 are one body's each.
+/// Bodies past this many share the default groups (rapier then drops their adjacent pairs
+/// itself, a little later): groups 4..32 are one body's each.
 const MAX_BODY_GROUPS: usize = 28;
 
 /// The collision group of body `k` (< [`MAX_BODY_GROUPS`]).
 fn body_group(k: usize) -> Group {
     Group::from_bits_truncate(1 << (4 + k))
+}
+
+/// The collision groups of a robot body or of the held pole (`None`: the default groups).
+/// The base gripper and the pole it holds never form a narrow-phase pair (they are exempt
+/// from contact reporting, and both are fixed): the held pole is in group 3 only and ignores
+/// the base gripper's group, which ignores group 3. With at most [`MAX_BODY_GROUPS`] bodies,
+/// body k is in `body_group(k)` only and ignores its neighbours' groups, so adjacent bodies
+/// never form a pair either (rapier would test and drop each such pair every step); past
+/// that, the base gripper's bodies are in group 2 and the others in the default groups.
+fn collision_groups(
+    owner: Owner,
+    adjacent: &[Vec<bool>],
+    in_base: impl Fn(usize) -> bool,
+    held_pole: Option<usize>,
+) -> Option<InteractionGroups> {
+    let per_body = adjacent.len() <= MAX_BODY_GROUPS;
+    let membership = |k: usize| match (per_body, in_base(k)) {
+        (true, _) => body_group(k),
+        (false, true) => Group::GROUP_2,
+        (false, false) => Group::ALL,
+    };
+    let groups =
+        |membership, filter| InteractionGroups::new(membership, filter, InteractionTestMode::And);
+    match owner {
+        Owner::Body(k) => {
+            let mut filter = Group::ALL;
+            if per_body {
+                for (b, &adj) in adjacent[k].iter().enumerate() {
+                    if adj && b != k {
+                        filter -= body_group(b);
+                    }
+                }
+            }
+            if in_base(k) {
+                filter -= Group::GROUP_3;
+            }
+            Some(groups(membership(k), filter))
+        }
+        Owner::Pole(p) if held_pole == Some(p) => {
+            let base = (0..adjacent.len())
+                .filter(|&k| in_base(k))
+                .fold(Group::empty(), |g, k| g | membership(k));
+            Some(groups(Group::GROUP_3, Group::ALL - base))
+        }
+        Owner::Pole(_) => None,
+    }
 }
 
 struct JointSlot {
@@ -276,7 +306,6 @@ impl Simulation {
                     co.set_active_collision_types(
                         ActiveCollisionTypes::default() | ActiveCollisionTypes::FIXED_FIXED,
                     );
-                    co.set_collision_groups(BASE_GRIPPER_GROUPS);
                 }
             }
             bodies.push(BodySlot {
@@ -370,11 +399,6 @@ impl Simulation {
         for (p, pole) in poles.iter().enumerate() {
             let (shape, pose) = pole.collider();
             let pose = to_pose(&pose);
-            let groups = if held_pole == Some(p) {
-                HELD_POLE_GROUPS
-            } else {
-                InteractionGroups::default()
-            };
             // rapier sees each pole as pieces of at most 0.4 m: a long brace's one AABB would
             // overlap most of the robot's bodies and make the narrow phase test them every
             // step (measured by callgrind on verify paper-6d S1: narrow phase 242 M → 147 M
@@ -392,12 +416,9 @@ impl Simulation {
                     ..piece.clone()
                 }
                 .collider();
-                let h = pipeline.colliders.insert(
-                    ColliderBuilder::new(ps)
-                        .position(to_pose(&pp))
-                        .collision_groups(groups)
-                        .build(),
-                );
+                let h = pipeline
+                    .colliders
+                    .insert(ColliderBuilder::new(ps).position(to_pose(&pp)).build());
                 owners.insert(h, Owner::Pole(p));
             }
             pole_colliders.push((p, shape, pose));
@@ -440,35 +461,8 @@ impl Simulation {
             return Err(SimError::Model("held pole index out of range".into()));
         }
         let in_base = |k: usize| bodies[k].group == bodies[base_body].group;
-        if bodies.len() <= MAX_BODY_GROUPS {
-            // Adjacent bodies never form a narrow-phase pair either (rapier would test and
-            // drop each such pair every step): body k is in group `body_group(k)` only and
-            // ignores its neighbours' groups; the base gripper's bodies also ignore group 3,
-            // and the held pole (group 3) ignores theirs.
-            let base_groups = (0..bodies.len())
-                .filter(|&k| in_base(k))
-                .fold(Group::empty(), |g, k| g | body_group(k));
-            for (&h, &owner) in &owners {
-                let groups = match owner {
-                    Owner::Body(k) => {
-                        let mut filter = Group::ALL;
-                        for (b, &adj) in adjacent[k].iter().enumerate() {
-                            if adj && b != k {
-                                filter -= body_group(b);
-                            }
-                        }
-                        if in_base(k) {
-                            filter -= Group::GROUP_3;
-                        }
-                        InteractionGroups::new(body_group(k), filter, InteractionTestMode::And)
-                    }
-                    Owner::Pole(p) if held_pole == Some(p) => InteractionGroups::new(
-                        Group::GROUP_3,
-                        Group::ALL - base_groups,
-                        InteractionTestMode::And,
-                    ),
-                    Owner::Pole(_) => continue,
-                };
+        for (&h, &owner) in &owners {
+            if let Some(groups) = collision_groups(owner, &adjacent, in_base, held_pole) {
                 pipeline.colliders[h].set_collision_groups(groups);
             }
         }
