@@ -272,9 +272,13 @@ impl Simulation {
                 robot_colliders.push((k, co.shared_shape().clone(), local));
                 parts.push((local, co.shared_shape().clone()));
             }
-            // One compound collider per body: the same shapes, less broad-phase and AABB
-            // work for rapier (measured: ~10% of a Climbot-5D step).
-            let handles_k: Vec<ColliderHandle> = if parts.len() > 1 {
+            // One compound collider per body, even of one shape: the same shapes, less
+            // broad-phase and AABB work for rapier (measured: ~10% of a Climbot-5D step). A
+            // compound against a compound (the poles' pieces are compounds too) rejects a pair
+            // by its parts' cached boxes, where parry's compound–shape pair computed the
+            // shape's box by six support points every step (callgrind, verify paper-6d S1:
+            // rapier 659 M → 630 M instructions; paper-5d 589 M → 569 M).
+            let handles_k: Vec<ColliderHandle> = if !parts.is_empty() {
                 for ch in &lh.colliders {
                     pipeline.colliders.remove(
                         ch.handle,
@@ -403,7 +407,8 @@ impl Simulation {
             // overlap most of the robot's bodies and make the narrow phase test them every
             // step (measured by callgrind on verify paper-6d S1: narrow phase 242 M → 147 M
             // instructions, the whole run −6 %; pieces of 0.2 m or 0.7 m do no better). The
-            // pieces are the pole exactly, and contacts with any of them are the pole's.
+            // pieces are the pole exactly, and contacts with any of them are the pole's. Each
+            // is a compound of one shape (see the robot's compounds above for why).
             let pieces = (pole.half_length / 0.2).ceil().max(1.0) as usize;
             let piece = PoleGeom {
                 half_length: pole.half_length / pieces as f64,
@@ -416,9 +421,11 @@ impl Simulation {
                     ..piece.clone()
                 }
                 .collider();
-                let h = pipeline
-                    .colliders
-                    .insert(ColliderBuilder::new(ps).position(to_pose(&pp)).build());
+                let h = pipeline.colliders.insert(
+                    ColliderBuilder::compound(vec![(Pose::IDENTITY, ps)])
+                        .position(to_pose(&pp))
+                        .build(),
+                );
                 owners.insert(h, Owner::Pole(p));
             }
             pole_colliders.push((p, shape, pose));
