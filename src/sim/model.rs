@@ -5,7 +5,7 @@
 use super::SimError;
 use super::convert::{to_pose, to_vector};
 use crate::robot::capsule::isometry_from_urdf;
-use nalgebra::{Isometry3, Matrix3, Rotation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Quaternion, Rotation3, Unit, UnitQuaternion, Vector3};
 use rapier3d::prelude::MassProperties;
 
 /// The URDF tree at q = 0.
@@ -154,12 +154,19 @@ pub fn mass_properties(inertial: &urdf_rs::Inertial) -> MassProperties {
 /// on the path (fixed joints: `origin`), with q in the plan's joint order. About 10× cheaper
 /// than rapier's multibody FK, and it is evaluated at every simulated step.
 pub struct LinkChain {
-    /// Root to link: each joint's origin and, for a moving joint, its plan index and axis.
-    joints: Vec<(Isometry3<f64>, Option<PlannedAxis>)>,
+    /// Root to link, one per joint.
+    joints: Vec<ChainJoint>,
 }
 
-/// A moving joint's index in the plan's joint order, and its axis.
-type PlannedAxis = (usize, Unit<Vector3<f64>>);
+/// A joint of a [`LinkChain`]: `origin · R(axis, q)` as its origin's translation and the
+/// rotation `cos(q/2) r + sin(q/2) p`, with r the origin's rotation and p = r (0, axis) (the
+/// product of r and the axis–angle quaternion, expanded once).
+struct ChainJoint {
+    translation: Vector3<f64>,
+    rotation: Quaternion<f64>,
+    /// A moving joint's index in the plan's joint order, and its p.
+    turned_by: Option<(usize, Quaternion<f64>)>,
+}
 
 impl LinkChain {
     /// The chain to `link` (index into `urdf.links`) in `tree` (of `urdf`); `joint_names` are
@@ -196,7 +203,15 @@ impl LinkChain {
                     )));
                 }
             };
-            joints.push((isometry_from_urdf(&j.origin), moving));
+            let origin = isometry_from_urdf(&j.origin);
+            let rotation = *origin.rotation.quaternion();
+            joints.push(ChainJoint {
+                translation: origin.translation.vector,
+                rotation,
+                turned_by: moving.map(|(index, axis): (usize, Unit<Vector3<f64>>)| {
+                    (index, rotation * Quaternion::from_imag(axis.into_inner()))
+                }),
+            });
             at = parent;
         }
         joints.reverse();
@@ -205,15 +220,19 @@ impl LinkChain {
 
     /// The link's frame in the root link's frame at `q`.
     pub fn pose(&self, q: &[f64]) -> Isometry3<f64> {
-        self.joints
-            .iter()
-            .fold(Isometry3::identity(), |frame, (origin, moving)| {
-                let frame = frame * origin;
-                match moving {
-                    Some((j, axis)) => frame * UnitQuaternion::from_axis_angle(axis, q[*j]),
-                    None => frame,
+        self.joints.iter().fold(Isometry3::identity(), |frame, joint| {
+            let rotation = match joint.turned_by {
+                Some((j, p)) => {
+                    let (sin, cos) = (q[j] / 2.0).sin_cos();
+                    joint.rotation * cos + p * sin
                 }
-            })
+                None => joint.rotation,
+            };
+            Isometry3::from_parts(
+                (frame.translation.vector + frame.rotation * joint.translation).into(),
+                frame.rotation * UnitQuaternion::new_unchecked(rotation),
+            )
+        })
     }
 }
 
