@@ -220,19 +220,21 @@ impl LinkChain {
 
     /// The link's frame in the root link's frame at `q`.
     pub fn pose(&self, q: &[f64]) -> Isometry3<f64> {
-        self.joints.iter().fold(Isometry3::identity(), |frame, joint| {
-            let rotation = match joint.turned_by {
-                Some((j, p)) => {
-                    let (sin, cos) = (q[j] / 2.0).sin_cos();
-                    joint.rotation * cos + p * sin
-                }
-                None => joint.rotation,
-            };
-            Isometry3::from_parts(
-                (frame.translation.vector + frame.rotation * joint.translation).into(),
-                frame.rotation * UnitQuaternion::new_unchecked(rotation),
-            )
-        })
+        self.joints
+            .iter()
+            .fold(Isometry3::identity(), |frame, joint| {
+                let rotation = match joint.turned_by {
+                    Some((j, p)) => {
+                        let (sin, cos) = (q[j] / 2.0).sin_cos();
+                        joint.rotation * cos + p * sin
+                    }
+                    None => joint.rotation,
+                };
+                Isometry3::from_parts(
+                    (frame.translation.vector + frame.rotation * joint.translation).into(),
+                    frame.rotation * UnitQuaternion::new_unchecked(rotation),
+                )
+            })
     }
 }
 
