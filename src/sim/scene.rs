@@ -300,7 +300,7 @@ impl Simulation {
                         .insert_with_parent(co, lh.body, &mut pipeline.bodies),
                 ]
             } else {
-                lh.colliders.iter().map(|c| c.handle).collect()
+                Vec::new() // a body without collision shapes
             };
             for h in handles_k {
                 owners.insert(h, Owner::Body(k));
