@@ -1,0 +1,119 @@
+//! The documentation cannot rot: its example world is the file it names, that file loads,
+//! checks, plans and verifies as the text says, and every relative link in `docs/` points at
+//! a file of the repository.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn read(rel: &str) -> String {
+    std::fs::read_to_string(root().join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
+}
+
+fn trussclimb(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+const EXAMPLE: &str = "docs/examples/world.toml";
+
+#[test]
+fn world_format_lists_the_example_file_verbatim() {
+    let doc = read("docs/world-format.md");
+    let section = doc
+        .split("## A complete example")
+        .nth(1)
+        .expect("docs/world-format.md has the section \"A complete example\"");
+    let listing = section
+        .split("```toml\n")
+        .nth(1)
+        .and_then(|s| s.split("```").next())
+        .expect("the section holds a ```toml block");
+    assert_eq!(listing, read(EXAMPLE), "{EXAMPLE} differs from its listing");
+}
+
+#[test]
+fn example_world_loads_and_passes_check() {
+    let world = trussclimb::world::World::load(root().join(EXAMPLE).to_str().unwrap()).unwrap();
+    assert_eq!((world.poles.len(), world.steps.len()), (3, 1));
+    let out = trussclimb(&["check", EXAMPLE]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+}
+
+#[test]
+fn example_world_climb_plans_and_passes_verify() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("example.mcap");
+    let out = trussclimb(&[
+        "verify",
+        EXAMPLE,
+        "--climb",
+        "C1",
+        "--record",
+        rec.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["pass"], true);
+    assert_eq!(v["steps"].as_array().map(Vec::len), Some(2));
+}
+
+/// The targets of the markdown links `[text](target)` in `text` that are not web addresses
+/// or anchors of the same page, without their `#anchor`.
+fn relative_links(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = text;
+    while let Some(i) = rest.find("](") {
+        rest = &rest[i + 2..];
+        let Some(end) = rest.find(')') else { break };
+        let target = rest[..end].split('#').next().unwrap_or("");
+        if !target.is_empty() && !target.contains("://") && !target.starts_with("mailto:") {
+            out.push(target.to_string());
+        }
+        rest = &rest[end..];
+    }
+    out
+}
+
+#[test]
+fn every_relative_link_in_docs_resolves_inside_the_repository() {
+    let docs = root().join("docs");
+    let repo = root().canonicalize().unwrap();
+    let pages: Vec<PathBuf> = std::fs::read_dir(&docs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "md"))
+        .collect();
+    assert!(!pages.is_empty());
+    for page in pages {
+        let text = std::fs::read_to_string(&page).unwrap();
+        for link in relative_links(&text) {
+            let target = docs.join(&link);
+            let resolved = target
+                .canonicalize()
+                .unwrap_or_else(|e| panic!("{}: link {link}: {e}", page.display()));
+            assert!(
+                resolved.starts_with(&repo),
+                "{}: link {link} leaves the repository",
+                page.display()
+            );
+        }
+    }
+}
