@@ -117,3 +117,51 @@ fn every_relative_link_in_docs_resolves_inside_the_repository() {
         }
     }
 }
+
+/// Whether one of `sources` defines `item`: `name` as a function, type or constant, or
+/// `Type::name` as a function or field `name`.
+fn defines(sources: &[String], item: &str) -> bool {
+    let name = item.rsplit("::").next().unwrap_or(item);
+    let mut patterns = vec![format!("fn {name}("), format!("fn {name}<")];
+    let kinds: &[&str] = if item.contains("::") {
+        &["pub"]
+    } else {
+        &["struct", "enum", "trait", "const", "type"]
+    };
+    for kind in kinds {
+        patterns.push(format!("{kind} {name}"));
+    }
+    sources
+        .iter()
+        .any(|text| patterns.iter().any(|p| text.contains(p.as_str())))
+}
+
+/// The "equation → function" table of docs/planner.md names functions that exist, in the
+/// files it names.
+#[test]
+fn planner_table_names_functions_that_exist_in_their_files() {
+    let doc = read("docs/planner.md");
+    let table = doc
+        .split("## Equation → function")
+        .nth(1)
+        .and_then(|s| s.split("\n## ").next())
+        .expect("docs/planner.md has the section \"Equation → function\"");
+    let code = |cell: &str| -> Vec<String> {
+        cell.split('`')
+            .skip(1)
+            .step_by(2)
+            .map(str::to_string)
+            .collect()
+    };
+    let mut rows = 0;
+    for line in table.lines().filter(|l| l.starts_with("| ") && l.contains(".rs`")) {
+        let cells: Vec<&str> = line.split(" | ").collect();
+        let (files, items) = (code(cells[2]), code(cells[3]));
+        let sources: Vec<String> = files.iter().map(|f| read(f)).collect();
+        for item in items.iter().filter(|i| !i.contains(' ')) {
+            assert!(defines(&sources, item), "{item} is not in {files:?}");
+        }
+        rows += 1;
+    }
+    assert!(rows >= 20, "{rows} rows");
+}
