@@ -154,7 +154,10 @@ fn planner_table_names_functions_that_exist_in_their_files() {
             .collect()
     };
     let mut rows = 0;
-    for line in table.lines().filter(|l| l.starts_with("| ") && l.contains(".rs`")) {
+    for line in table
+        .lines()
+        .filter(|l| l.starts_with("| ") && l.contains(".rs`"))
+    {
         let cells: Vec<&str> = line.split(" | ").collect();
         let (files, items) = (code(cells[2]), code(cells[3]));
         let sources: Vec<String> = files.iter().map(|f| read(f)).collect();

@@ -115,13 +115,18 @@ fn the_example_in_plan_format_is_valid() {
     assert!(e.is_empty(), "{e:#?}");
 }
 
+/// What a broken plan is broken by, and how.
+type Breakage = (&'static str, fn(&mut Value));
+
 #[test]
 fn broken_plans_are_rejected() {
     let v = validator();
     let good = plan("paper-6d", &["--step", "S1", "--seed", "1"]);
     assert!(errors(&v, &good).is_empty());
-    let broken: [(&str, fn(&mut Value)); 14] = [
-        ("another format", |p| p["format"] = json!("trussclimb.plan/2")),
+    let broken: [Breakage; 14] = [
+        ("another format", |p| {
+            p["format"] = json!("trussclimb.plan/2")
+        }),
         ("no steps", |p| p["steps"] = json!([])),
         ("a negative seed", |p| p["seed"] = json!(-1)),
         ("an unknown key", |p| p["author"] = json!("me")),
