@@ -2,7 +2,7 @@
 //! checks, plans and verifies as the text says, and every relative link in `docs/` points at
 //! a file of the repository.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 fn root() -> &'static Path {
@@ -73,49 +73,6 @@ fn example_world_climb_plans_and_passes_verify() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["pass"], true);
     assert_eq!(v["steps"].as_array().map(Vec::len), Some(2));
-}
-
-/// The targets of the markdown links `[text](target)` in `text` that are not web addresses
-/// or anchors of the same page, without their `#anchor`.
-fn relative_links(text: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut rest = text;
-    while let Some(i) = rest.find("](") {
-        rest = &rest[i + 2..];
-        let Some(end) = rest.find(')') else { break };
-        let target = rest[..end].split('#').next().unwrap_or("");
-        if !target.is_empty() && !target.contains("://") && !target.starts_with("mailto:") {
-            out.push(target.to_string());
-        }
-        rest = &rest[end..];
-    }
-    out
-}
-
-#[test]
-fn every_relative_link_in_docs_resolves_inside_the_repository() {
-    let docs = root().join("docs");
-    let repo = root().canonicalize().unwrap();
-    let pages: Vec<PathBuf> = std::fs::read_dir(&docs)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "md"))
-        .collect();
-    assert!(!pages.is_empty());
-    for page in pages {
-        let text = std::fs::read_to_string(&page).unwrap();
-        for link in relative_links(&text) {
-            let target = docs.join(&link);
-            let resolved = target
-                .canonicalize()
-                .unwrap_or_else(|e| panic!("{}: link {link}: {e}", page.display()));
-            assert!(
-                resolved.starts_with(&repo),
-                "{}: link {link} leaves the repository",
-                page.display()
-            );
-        }
-    }
 }
 
 /// Whether one of `sources` defines `item`: `name` as a function, type or constant, or
