@@ -8,7 +8,7 @@ use std::path::Path;
 use std::process::Command;
 
 use trussclimb::collision::{Checker, DEFAULT_MARGIN};
-use trussclimb::plan::file::PlanFile;
+use trussclimb::planfile::PlanFile;
 use trussclimb::robot::Robot;
 use trussclimb::sim::SimConfig;
 use trussclimb::sim::climb::{ClimbEvent, ClimbLeg, ClimbReport, PlannerVerdict, verify_climb};

@@ -5,7 +5,7 @@
 use std::path::Path;
 mod common;
 use common::SWING_WORLD;
-use trussclimb::plan::file::Sample;
+use trussclimb::planfile::Sample;
 use trussclimb::robot::Robot;
 use trussclimb::sim::{Other, SimConfig, Simulation, VerifyReport, verify_samples};
 use trussclimb::world::{Gripper, World};

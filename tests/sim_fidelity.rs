@@ -10,7 +10,7 @@ use std::cell::RefCell;
 use std::path::Path;
 use std::time::Instant;
 use trussclimb::collision::Checker;
-use trussclimb::plan::file::Sample;
+use trussclimb::planfile::Sample;
 use trussclimb::robot::Robot;
 use trussclimb::sim::{SimConfig, Simulation, verify_samples};
 use trussclimb::world::{Gripper, World};

@@ -11,9 +11,9 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::json;
 
 use super::{PlannerArgs, Select, load, print_json, write_atomic};
-use trussclimb::plan::file::{FORMAT, PlanFile};
 use trussclimb::plan::step::OffsetCut;
 use trussclimb::plan::{PlanError, PlanOptions, SpaceKind, StepPlan, StepRequest, plan_step};
+use trussclimb::planfile::{FORMAT, PlanFile};
 use trussclimb::robot::Robot;
 use trussclimb::world::World;
 

@@ -8,7 +8,7 @@ use std::sync::atomic::AtomicBool;
 use anyhow::{Context, Result};
 use nalgebra::{Isometry3, Point3};
 
-use trussclimb::plan::file::PlanStep;
+use trussclimb::planfile::PlanStep;
 use trussclimb::record::{
     ClimbStepEvent, ContactEvent, FramePose, JointSample, LinkGeometry, LinkShape, PlanTrees,
     PoleGeom, Recorder, RecordingMeta, ShapeKind, StepPhase, TrackingSample,

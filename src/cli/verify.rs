@@ -17,7 +17,7 @@ use super::plan::{plan_all, plan_file, requests};
 use super::recording::Recording;
 use super::{PlannerArgs, Select, load, number, print_json};
 use trussclimb::collision::{Checker, CoherentChecker, DEFAULT_HEADROOM};
-use trussclimb::plan::file::{FORMAT, PlanFile, PlanStep};
+use trussclimb::planfile::{FORMAT, PlanFile, PlanStep};
 use trussclimb::robot::Robot;
 use trussclimb::sim::climb::{
     ClimbEvent, ClimbLeg, ClimbReport, PlannerVerdict, SWITCH_HOLD_S, SwitchReport, verify_climb,
@@ -29,7 +29,7 @@ use trussclimb::world::{Gripper, World};
 /// The foothold whose frame is `pose` (within 1e-6 m and 1e-6 rad).
 fn foothold_at(
     world: &World,
-    pose: &trussclimb::plan::file::Pose,
+    pose: &trussclimb::planfile::Pose,
     what: &str,
     step: &str,
 ) -> Result<usize> {

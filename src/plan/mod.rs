@@ -1,9 +1,8 @@
 //! Planning (OMPL's decomposition): state spaces that sample, measure and interpolate
 //! (`space`, `sampling`, `metric`), a motion validator (`motion`), the Bi-RRT (`birrt`),
 //! a simplifier (`simplify`, `spline`), time parameterisation (`timing`), one step end to end
-//! (`step`) and the plan file (`file`).
+//! (`step`), written as a `crate::planfile`.
 pub mod birrt;
-pub mod file;
 pub mod gait;
 pub mod metric;
 pub mod motion;

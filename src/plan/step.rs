@@ -9,12 +9,12 @@ use nalgebra::{Isometry3, Rotation3, Translation3, Vector3};
 use rand::Rng;
 
 use super::birrt::{self, BiRrtConfig, BiRrtFailure, BiRrtStats};
-use super::file::{PlanStep, Pose, Sample, Stats};
 use super::motion::{Motion, MotionConfig, MotionStats};
 use super::simplify;
 use super::space::{Space, SpaceKind, State, Target};
 use super::timing;
 use crate::collision::{Checker, DEFAULT_MARGIN, Hit};
+use crate::planfile::{PlanStep, Pose, Sample, Stats};
 use crate::robot::{MAX_DOF, Robot, joint_distance_inf, reached_at_gammas_text};
 use crate::world::{Gripper, World};
 

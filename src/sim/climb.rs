@@ -15,7 +15,7 @@
 use super::scene::{JointLimits, Simulation};
 use super::verify::{StepFrame, VerifyReport, check_start, pose_error, verify_samples};
 use super::{SimConfig, SimError};
-use crate::plan::file::{PlanFile, PlanStep, Pose, Sample};
+use crate::planfile::{PlanFile, PlanStep, Pose, Sample};
 use crate::robot::Robot;
 use crate::world::{Gripper, World};
 use nalgebra::Isometry3;

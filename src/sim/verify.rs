@@ -4,7 +4,7 @@
 use super::contacts::{Contact, NearMiss, Other};
 use super::scene::{JointLimits, Simulation};
 use super::{MAX_STEP_DURATION_S, SimConfig, SimError};
-use crate::plan::file::{PlanStep, Sample};
+use crate::planfile::{PlanStep, Sample};
 use crate::robot::Robot;
 use crate::world::{Gripper, World};
 use nalgebra::{Isometry3, Point3};

@@ -1,5 +1,6 @@
-//! The plan file `trussclimb.plan/1` (DESIGN.md, "Plan file"): the only thing the planner
-//! and the physics verifier share besides the world.
+//! The plan file `trussclimb.plan/1`: what the planner writes and the physics verifier
+//! reads, the only thing they share besides the world and the robot model. Its JSON form is
+//! these structs as serde writes them, field for field.
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
