@@ -8,12 +8,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use foxglove::Decode;
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
-use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use trussclimb::record::{
     ClimbStepEvent, ContactEvent, FramePose, JointSample, LinkGeometry, LinkShape, PlanTrees,
-    PoleGeom, PoleKind, RecordError, Recorder, RecordingMeta, SIM_EPOCH_NS, ShapeKind, StepPhase,
-    TrackingSample, partial_path, replay_summary,
+    RecordError, Recorder, RecordingMeta, SIM_EPOCH_NS, ShapeKind, StepPhase, TrackingSample,
+    partial_path, replay_summary,
 };
+use trussclimb::world::{Pole, PoleShape};
 
 const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/urdf/climbot5d.urdf");
 const WORLD_TOML: &str = "name = \"test\"\nrobot = \"climbot5d\"\n";
@@ -57,19 +58,21 @@ fn links_from_urdf() -> Vec<LinkGeometry> {
         .collect()
 }
 
-fn poles() -> Vec<PoleGeom> {
-    let pole = |id: &str, kind, p0: [f64; 3], dir: Vector3<f64>| PoleGeom {
+fn poles() -> Vec<Pole> {
+    let pole = |id: &str, shape, p0: [f64; 3], dir: Vector3<f64>| Pole {
         id: id.into(),
-        kind,
+        shape,
         p0: Point3::from(p0),
-        section: Rotation3::rotation_between(&Vector3::x(), &dir).unwrap_or_default(),
+        dir: Unit::new_normalize(dir),
         length: 2.0,
         size: 0.06,
+        roll: 0.0,
+        line: 1,
     };
     vec![
-        pole("A", PoleKind::Cylinder, [0.0, 0.0, 0.0], Vector3::z()),
-        pole("B", PoleKind::Square, [0.5, 0.0, 0.0], Vector3::z()),
-        pole("C", PoleKind::Cylinder, [0.0, -1.0, 1.0], Vector3::y()),
+        pole("A", PoleShape::Cylinder, [0.0, 0.0, 0.0], Vector3::z()),
+        pole("B", PoleShape::Square, [0.5, 0.0, 0.0], Vector3::z()),
+        pole("C", PoleShape::Cylinder, [0.0, -1.0, 1.0], Vector3::y()),
     ]
 }
 

@@ -11,7 +11,7 @@ use nalgebra::{Isometry3, Point3};
 use trussclimb::planfile::PlanStep;
 use trussclimb::record::{
     ClimbStepEvent, ContactEvent, FramePose, JointSample, LinkGeometry, LinkShape, PlanTrees,
-    PoleGeom, Recorder, RecordingMeta, ShapeKind, StepPhase, TrackingSample,
+    Recorder, RecordingMeta, ShapeKind, StepPhase, TrackingSample,
 };
 use trussclimb::robot::Robot;
 use trussclimb::robot::capsule::Shape;
@@ -78,8 +78,7 @@ impl Recording {
         let mut rec = Recorder::create(path, &meta)
             .with_context(|| format!("cannot record to {}", path.display()))?;
         rec.set_interrupt(interrupt);
-        let poles: Vec<PoleGeom> = world.poles.iter().map(PoleGeom::from).collect();
-        rec.log_truss(&poles)?;
+        rec.log_truss(&world.poles)?;
         rec.log_robot_description(&robot.urdf_text)?;
         rec.log_robot_geometry(&link_geometry(robot))?;
         rec.attach("robot.urdf", "application/xml", robot.urdf_text.as_bytes())?;

@@ -1,9 +1,7 @@
 //! Plain input structs: what the integrator hands the recorder, independent of the sim and
-//! plan modules' internals.
+//! plan modules' internals. Poles come as they are in the world (`world::Pole`).
 
-use nalgebra::{Isometry3, Point3, Rotation3, Vector3};
-
-use crate::world::{Pole, PoleShape};
+use nalgebra::{Isometry3, Point3, Vector3};
 
 /// Who made the recording and from what (written as MCAP metadata `trussclimb`).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -18,47 +16,6 @@ pub struct RecordingMeta {
     pub robot: String,
     /// The step ids recorded, in order.
     pub steps: Vec<String>,
-}
-
-/// Cross-section of a pole.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PoleKind {
-    /// Round pole; `size` is the diameter.
-    Cylinder,
-    /// Square pole; `size` is the side, faces normal to the section frame's y and z.
-    Square,
-}
-
-/// One truss pole as the recorder needs it (`PoleGeom::from(&world::Pole)`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct PoleGeom {
-    /// Pole id; becomes the scene entity id.
-    pub id: String,
-    pub kind: PoleKind,
-    /// Start point of the axis.
-    pub p0: Point3<f64>,
-    /// Cross-section frame (`Pole::section_rotation()`); its x is the pole axis.
-    pub section: Rotation3<f64>,
-    /// Axis length, metres.
-    pub length: f64,
-    /// Diameter or side, metres.
-    pub size: f64,
-}
-
-impl From<&Pole> for PoleGeom {
-    fn from(p: &Pole) -> Self {
-        Self {
-            id: p.id.clone(),
-            kind: match p.shape {
-                PoleShape::Cylinder => PoleKind::Cylinder,
-                PoleShape::Square => PoleKind::Square,
-            },
-            p0: p.p0,
-            section: p.section_rotation(),
-            length: p.length,
-            size: p.size,
-        }
-    }
 }
 
 /// A URDF collision shape, in the URDF's own conventions (cylinder axis along z).

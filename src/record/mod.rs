@@ -24,7 +24,7 @@ mod writer;
 pub use error::RecordError;
 pub use input::{
     ClimbStepEvent, ContactEvent, FramePose, JointSample, LinkGeometry, LinkShape, PlanTrees,
-    PoleGeom, PoleKind, RecordingMeta, ShapeKind, StepPhase, TrackingSample,
+    RecordingMeta, ShapeKind, StepPhase, TrackingSample,
 };
 pub use reader::{AttachmentSummary, ReplaySummary, TopicSummary, replay_summary};
 pub use time::{SIM_EPOCH_NS, log_time_ns, sim_time_s};

@@ -4,9 +4,10 @@ use foxglove::schemas::{
     Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3 as FgPoint3, Pose, Quaternion,
     SceneEntity, SpherePrimitive, Timestamp, Vector3 as FgVector3, line_primitive,
 };
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 
-use super::input::{LinkGeometry, PoleGeom, PoleKind, ShapeKind};
+use super::input::{LinkGeometry, ShapeKind};
+use crate::world::{Pole, PoleShape};
 
 /// The world frame id of every world-fixed entity.
 pub(crate) const WORLD_FRAME: &str = "world";
@@ -67,27 +68,25 @@ fn entity(id: &str, frame_id: &str, frame_locked: bool, stamp: Timestamp) -> Sce
     }
 }
 
-/// A pole as a cylinder or cube centred at p0 + (L/2)·x of its section frame.
+/// A pole as a cylinder or cube placed by its solid frame ([`Pole::solid_frame`]).
 /// Foxglove cylinders have their axis along z, so the cylinder is turned by Ry(π/2) (z → x).
-pub(crate) fn pole_entity(pole: &PoleGeom, stamp: Timestamp) -> SceneEntity {
-    let axis = pole.section * Vector3::x();
-    let centre = Translation3::from(pole.p0.coords + axis * (0.5 * pole.length));
-    let section = UnitQuaternion::from_rotation_matrix(&pole.section);
+pub(crate) fn pole_entity(pole: &Pole, stamp: Timestamp) -> SceneEntity {
+    let frame = pole.solid_frame();
     let mut e = entity(&pole.id, WORLD_FRAME, false, stamp);
-    match pole.kind {
-        PoleKind::Cylinder => {
+    match pole.shape {
+        PoleShape::Cylinder => {
             let z_to_x =
                 UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 0.5 * std::f64::consts::PI);
             e.cylinders.push(CylinderPrimitive {
-                pose: Some(pose(&Isometry3::from_parts(centre, section * z_to_x))),
+                pose: Some(pose(&(frame * z_to_x))),
                 size: Some(vector(&Vector3::new(pole.size, pole.size, pole.length))),
                 bottom_scale: 1.0,
                 top_scale: 1.0,
                 color: Some(POLE_COLOR),
             })
         }
-        PoleKind::Square => e.cubes.push(CubePrimitive {
-            pose: Some(pose(&Isometry3::from_parts(centre, section))),
+        PoleShape::Square => e.cubes.push(CubePrimitive {
+            pose: Some(pose(&frame)),
             size: Some(vector(&Vector3::new(pole.length, pole.size, pole.size))),
             color: Some(POLE_COLOR),
         }),
@@ -189,7 +188,7 @@ pub(crate) fn contact_entity(n: u64, at: &Point3<f64>, stamp: Timestamp) -> Scen
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{Rotation3, Unit};
+    use nalgebra::{Translation3, Unit};
 
     fn to_na(p: &Pose) -> Isometry3<f64> {
         let t = p.position.unwrap();
@@ -200,18 +199,29 @@ mod tests {
         )
     }
 
+    fn pole(id: &str, shape: PoleShape, p0: Point3<f64>, dir: Vector3<f64>, length: f64) -> Pole {
+        Pole {
+            id: id.into(),
+            shape,
+            p0,
+            dir: Unit::new_normalize(dir),
+            length,
+            size: 0.06,
+            roll: if shape == PoleShape::Square { 0.3 } else { 0.0 },
+            line: 1,
+        }
+    }
+
     #[test]
     fn cylinder_pole_spans_p0_to_p0_plus_length_along_its_axis() {
-        let dir = Unit::new_normalize(Vector3::new(1.0, -2.0, 0.5));
-        let section = Rotation3::rotation_between(&Vector3::x(), &dir).unwrap();
-        let pole = PoleGeom {
-            id: "A".into(),
-            kind: PoleKind::Cylinder,
-            p0: Point3::new(0.3, 0.1, -0.2),
-            section,
-            length: 2.0,
-            size: 0.06,
-        };
+        let dir = Vector3::new(1.0, -2.0, 0.5);
+        let pole = pole(
+            "A",
+            PoleShape::Cylinder,
+            Point3::new(0.3, 0.1, -0.2),
+            dir,
+            2.0,
+        );
         let e = pole_entity(&pole, Timestamp::new(0, 0));
         let c = &e.cylinders[0];
         let iso = to_na(c.pose.as_ref().unwrap());
@@ -220,48 +230,24 @@ mod tests {
         let bottom = iso * Point3::new(0.0, 0.0, -0.5 * h);
         let top = iso * Point3::new(0.0, 0.0, 0.5 * h);
         assert!((bottom - pole.p0).norm() < 1e-12);
-        assert!((top - (pole.p0 + dir.into_inner() * 2.0)).norm() < 1e-12);
+        assert!((top - pole.end()).norm() < 1e-12);
         assert_eq!(e.id, "A");
         assert_eq!(e.frame_id, WORLD_FRAME);
     }
 
     #[test]
-    fn square_pole_faces_follow_the_section_frame() {
-        let section = Rotation3::from_euler_angles(0.3, -0.4, 1.1);
-        let pole = PoleGeom {
-            id: "B".into(),
-            kind: PoleKind::Square,
-            p0: Point3::origin(),
-            section,
-            length: 1.0,
-            size: 0.05,
-        };
+    fn square_pole_is_a_cube_along_dir_with_faces_rolled() {
+        let dir = Vector3::new(0.0, 1.0, 1.0);
+        let pole = pole("S", PoleShape::Square, Point3::new(1.0, 2.0, 0.5), dir, 1.5);
         let e = pole_entity(&pole, Timestamp::new(0, 0));
         let iso = to_na(e.cubes[0].pose.as_ref().unwrap());
-        // The cube's local y face normal is the section frame's y.
-        let n = iso.rotation * Vector3::y();
-        assert!((n - section * Vector3::y()).norm() < 1e-12);
-        let s = e.cubes[0].size.as_ref().unwrap();
-        assert_eq!((s.x, s.y, s.z), (1.0, 0.05, 0.05));
-    }
-    #[test]
-    fn world_square_pole_is_a_cube_along_dir_with_faces_rolled() {
-        let pole = crate::world::Pole {
-            id: "S".into(),
-            shape: crate::world::PoleShape::Square,
-            p0: Point3::new(1.0, 2.0, 0.5),
-            dir: Unit::new_normalize(Vector3::new(0.0, 1.0, 1.0)),
-            length: 1.5,
-            size: 0.06,
-            roll: 0.3,
-            line: 1,
-        };
-        let e = pole_entity(&PoleGeom::from(&pole), Timestamp::new(0, 0));
-        let iso = to_na(e.cubes[0].pose.as_ref().unwrap());
         assert!((iso.rotation * Vector3::x() - pole.dir.into_inner()).norm() < 1e-12);
+        // The cube's local y face normal is the section frame's y.
         let face = pole.section_rotation() * Vector3::y();
         assert!((iso.rotation * Vector3::y() - face).norm() < 1e-12);
         let mid = pole.point(0.75);
         assert!((Point3::from(iso.translation.vector) - mid).norm() < 1e-12);
+        let s = e.cubes[0].size.as_ref().unwrap();
+        assert_eq!((s.x, s.y, s.z), (1.5, 0.06, 0.06));
     }
 }

@@ -19,13 +19,14 @@ use nalgebra::Point3;
 use serde::Serialize;
 
 use super::input::{
-    ClimbStepEvent, ContactEvent, FramePose, JointSample, LinkGeometry, PlanTrees, PoleGeom,
-    RecordingMeta, StepPhase, TrackingSample,
+    ClimbStepEvent, ContactEvent, FramePose, JointSample, LinkGeometry, PlanTrees, RecordingMeta,
+    StepPhase, TrackingSample,
 };
 use super::scene;
 use super::schema::{self as js, Time, Xyz};
 use super::time::{SIM_EPOCH_NS, log_time_ns, sim_time_s, timestamp};
 use super::{RecordError, topic};
+use crate::world::Pole;
 
 /// Simulated time between two flushes (end of chunk + write-out); a crash loses at most this.
 pub const FLUSH_PERIOD_S: f64 = 1.0;
@@ -256,7 +257,7 @@ impl Recorder {
     }
 
     /// `/truss` at time 0: every pole as a cylinder or cube in `world`, entity id = pole id.
-    pub fn log_truss(&mut self, poles: &[PoleGeom]) -> Result<(), RecordError> {
+    pub fn log_truss(&mut self, poles: &[Pole]) -> Result<(), RecordError> {
         let ns = self.stamp(&[topic::TRUSS], 0.0)?;
         let entities = poles
             .iter()

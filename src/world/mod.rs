@@ -6,7 +6,7 @@ mod parse;
 
 pub use frame::{grasp_frame, grasp_rotation};
 
-use nalgebra::{Isometry3, Point3, Rotation3, Unit, Vector3};
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -100,6 +100,17 @@ impl Pole {
     /// its y and z axes are the face normals.
     pub fn section_rotation(&self) -> Rotation3<f64> {
         grasp_rotation(&self.dir, self.roll)
+    }
+
+    /// The frame that places the pole as a solid: the section frame at the middle of the
+    /// axis, so the solid spans x ∈ [−length/2, length/2] with its cross-section in y–z. The
+    /// physics colliders and the recording's primitives are both placed by it.
+    pub fn solid_frame(&self) -> Isometry3<f64> {
+        let mid = self.point(self.length / 2.0);
+        Isometry3::from_parts(
+            Translation3::from(mid.coords),
+            UnitQuaternion::from_rotation_matrix(&self.section_rotation()),
+        )
     }
 
     /// Radius of the smallest cylinder about the axis that contains the pole.
