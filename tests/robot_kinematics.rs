@@ -138,8 +138,9 @@ fn climbot5d_satisfies_eq13_in_every_configuration() {
 fn rerooted_urdf_is_the_same_robot_seen_from_g2() {
     let mut rng = ChaCha8Rng::seed_from_u64(10);
     for robot in robots() {
-        let (urdf, offsets) = robot.rerooted_urdf(Gripper::G2);
-        let text = urdf_rs::write_to_string(&urdf).unwrap();
+        let model = robot.rerooted_urdf(Gripper::G2);
+        let (urdf, offsets) = (&model.urdf, &model.offsets);
+        let text = urdf_rs::write_to_string(urdf).unwrap();
         let again = Robot::from_urdf_str(&text, "rerooted").unwrap();
         // The re-rooted file's tree has g2_grasp as its root (no parent).
         assert!(urdf.joints.iter().all(|j| j.child.link != "g2_grasp"));

@@ -13,6 +13,7 @@ use std::sync::OnceLock;
 use nalgebra::{Isometry3, Matrix3, Point3, Unit, Vector3};
 
 pub use ik::{IkSolutions, MAX_DOF};
+pub use tree::{LinkChain, RerootedUrdf};
 use tree::{RootedTree, TreeJoint};
 
 use crate::world::Gripper;
@@ -53,6 +54,10 @@ pub struct JointInfo {
     pub velocity: f64,
     /// N·m
     pub effort: f64,
+    /// Viscous damping of `<dynamics damping>`, N·m·s/rad (0 if absent).
+    pub damping: f64,
+    /// Dry (Coulomb) friction of `<dynamics friction>`, N·m (0 if absent).
+    pub friction: f64,
     pub parent_link: usize,
     pub child_link: usize,
 }
@@ -286,6 +291,8 @@ impl Robot {
                         upper: lim.upper,
                         velocity: lim.velocity,
                         effort: lim.effort,
+                        damping,
+                        friction,
                         parent_link: parent,
                         child_link: child,
                     });
@@ -468,14 +475,9 @@ impl Robot {
     }
 
     /// The URDF re-rooted at the base gripper's grasp link, for simulators that need the
-    /// base as the tree root (joint names and coordinates unchanged), and the offset of every
-    /// link's new frame: new frame = URDF frame · offset.
-    pub fn rerooted_urdf(&self, base: Gripper) -> (urdf_rs::Robot, Vec<Isometry3<f64>>) {
-        let tree = &self.trees[gi(base)];
-        (
-            tree::reroot_urdf(&self.urdf, tree),
-            tree.urdf_frame_offsets(self.links.len()),
-        )
+    /// base as the tree root (joint names and coordinates unchanged), with its link tree.
+    pub fn rerooted_urdf(&self, base: Gripper) -> RerootedUrdf {
+        RerootedUrdf::new(&self.urdf, &self.trees[gi(base)])
     }
 
     /// For each joint j, a bound R_j on how far any collision-capsule point beyond j (seen

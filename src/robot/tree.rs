@@ -1,7 +1,8 @@
 //! The URDF link tree rooted at either grasp frame: forward kinematics of every link and
-//! re-rooting of the URDF itself (for rapier). One model, two roots — never a second model.
+//! re-rooting of the URDF itself (for rapier), with the re-rooted file's zero frames and the
+//! chain of one of its links. One model, two roots — never a second model.
 
-use nalgebra::{Isometry3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Quaternion, Unit, UnitQuaternion, Vector3};
 
 use super::capsule::isometry_from_urdf;
 
@@ -177,4 +178,155 @@ pub fn reroot_urdf(urdf: &urdf_rs::Robot, tree: &RootedTree) -> urdf_rs::Robot {
         }
     }
     out
+}
+
+/// The URDF re-rooted at a grasp link, as a simulator loads it ([`reroot_urdf`]), and its link
+/// tree. Its links and joints are the original's, in the same order.
+#[derive(Clone, Debug)]
+pub struct RerootedUrdf {
+    pub urdf: urdf_rs::Robot,
+    /// Per link: its frame in the re-rooted URDF is its URDF frame · offset.
+    pub offsets: Vec<Isometry3<f64>>,
+    /// Per link: its parent link and the joint between them (`None` at the root).
+    pub parent: Vec<Option<(usize, usize)>>,
+    /// Per link: its re-rooted frame in the root link's frame at q = 0, the product of the
+    /// re-rooted joint origins from the root down.
+    pub zero: Vec<Isometry3<f64>>,
+    tree: RootedTree,
+}
+
+impl RerootedUrdf {
+    /// `urdf` re-rooted at `tree.root`; `tree` built from `urdf`'s joints in file order.
+    pub fn new(urdf: &urdf_rs::Robot, tree: &RootedTree) -> RerootedUrdf {
+        let n = urdf.links.len();
+        let urdf = reroot_urdf(urdf, tree);
+        let mut parent = vec![None; n];
+        for (link, p, _, joint) in &tree.order {
+            parent[*link] = Some((*p, *joint));
+        }
+        let zero = (0..n)
+            .map(|i| {
+                let (mut frame, mut link) = (Isometry3::identity(), i);
+                while let Some((p, j)) = parent[link] {
+                    frame = isometry_from_urdf(&urdf.joints[j].origin) * frame;
+                    link = p;
+                }
+                frame
+            })
+            .collect();
+        RerootedUrdf {
+            urdf,
+            offsets: tree.urdf_frame_offsets(n),
+            parent,
+            zero,
+            tree: tree.clone(),
+        }
+    }
+
+    /// The kinematic chain from the root to `link`, over the re-rooted joints.
+    pub fn chain(&self, link: usize) -> LinkChain {
+        let mut joints = Vec::new();
+        let mut at = link;
+        while let Some((parent, j)) = self.parent[at] {
+            let origin = isometry_from_urdf(&self.urdf.joints[j].origin);
+            let rotation = *origin.rotation.quaternion();
+            // The re-rooted file negates a reversed joint's axis.
+            let turned_by = self
+                .tree
+                .order
+                .iter()
+                .find(|o| o.0 == at)
+                .and_then(|o| match &o.2 {
+                    Edge::Forward { axis, joint, .. } => Some((*joint, axis.into_inner())),
+                    Edge::Reversed { axis, joint, .. } => Some((*joint, -axis.into_inner())),
+                    Edge::Fixed(_) | Edge::FixedReversed(_) => None,
+                });
+            joints.push(ChainJoint {
+                translation: origin.translation.vector,
+                rotation,
+                turned_by: turned_by
+                    .map(|(index, axis)| (index, rotation * Quaternion::from_imag(axis))),
+            });
+            at = parent;
+        }
+        joints.reverse();
+        LinkChain { joints }
+    }
+}
+
+/// Forward kinematics of one link of a [`RerootedUrdf`] from its root: `origin · R(axis, q)`
+/// per joint on the path (fixed joints: `origin`), q in URDF joint order. It evaluates the
+/// re-rooted joint origins (what a simulator loads) rather than [`RootedTree`]'s, and costs a
+/// fraction of a multibody's forward kinematics.
+#[derive(Clone, Debug)]
+pub struct LinkChain {
+    /// Root to link, one per joint.
+    joints: Vec<ChainJoint>,
+}
+
+/// A joint of a [`LinkChain`]: `origin · R(axis, q)` as its origin's translation and the
+/// rotation `cos(q/2) r + sin(q/2) p`, with r the origin's rotation and p = r (0, axis) (the
+/// product of r and the axis–angle quaternion, expanded once).
+#[derive(Clone, Debug)]
+struct ChainJoint {
+    translation: Vector3<f64>,
+    rotation: Quaternion<f64>,
+    /// A moving joint's index in URDF joint order, and its p.
+    turned_by: Option<(usize, Quaternion<f64>)>,
+}
+
+impl LinkChain {
+    /// The link's frame in the root link's frame at `q`.
+    pub fn pose(&self, q: &[f64]) -> Isometry3<f64> {
+        self.joints
+            .iter()
+            .fold(Isometry3::identity(), |frame, joint| {
+                let rotation = match joint.turned_by {
+                    Some((j, p)) => {
+                        let (sin, cos) = (q[j] / 2.0).sin_cos();
+                        joint.rotation * cos + p * sin
+                    }
+                    None => joint.rotation,
+                };
+                Isometry3::from_parts(
+                    (frame.translation.vector + frame.rotation * joint.translation).into(),
+                    frame.rotation * UnitQuaternion::new_unchecked(rotation),
+                )
+            })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::robot::Robot;
+    use crate::world::Gripper;
+
+    #[test]
+    fn climbot5d_rerooted_zero_frames_and_swing_chain_match_the_design() {
+        let robot = Robot::builtin("climbot5d").unwrap();
+        let link = |n: &str| robot.link_index(n).unwrap();
+        for base in [Gripper::G1, Gripper::G2] {
+            let model = robot.rerooted_urdf(base);
+            let (root, tip) = (robot.grasp_link(base), robot.grasp_link(base.other()));
+            assert!(model.parent[root].is_none());
+            // At zero the robot stands straight: the swinging grasp frame is the base's shifted
+            // by l1+l2+l3+l4 = 1.1 along z and turned by pi about x.
+            let rel = model.zero[tip];
+            assert!((rel.translation.vector - nalgebra::Vector3::new(0.0, 0.0, 1.1)).norm() < 1e-9);
+            assert!((rel.rotation.angle() - std::f64::consts::PI).abs() < 1e-5);
+            // The chain of the re-rooted file agrees with the planner's forward kinematics.
+            let q = [0.3, -0.7, 1.1, 0.4, -0.2];
+            let chain = model.chain(tip).pose(&q) * model.offsets[tip].inverse();
+            let fk = robot.link_poses(base, &q)[tip];
+            assert!((chain.translation.vector - fk.translation.vector).norm() < 1e-12);
+            assert!(chain.rotation.angle_to(&fk.rotation) < 1e-12);
+        }
+        let g = |n: &str| robot.links[link(n)].group;
+        assert_eq!(g("g1"), g("g1_grasp"));
+        assert_eq!(g("g2"), g("g2_grasp"));
+        assert_ne!(g("g1"), g("m1"));
+        assert!(robot.groups_adjacent(g("g1_grasp"), g("m1")));
+        assert!(!robot.groups_adjacent(g("g1"), g("m2")));
+        assert!(!robot.groups_adjacent(g("g1"), g("g2")));
+    }
 }

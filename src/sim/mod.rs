@@ -10,18 +10,17 @@ pub mod clearance;
 pub mod climb;
 pub mod contacts;
 pub mod convert;
-pub mod model;
+mod inertia;
 pub mod scene;
 pub mod verify;
 
 pub use clearance::RunClearance;
 pub use contacts::{Contact, NearMiss, Other};
-pub use scene::{JointLimits, PoleGeom, PoleSection, SimModel, Simulation};
+pub use scene::{JointLimits, Simulation};
 pub use verify::{StepFrame, VerifyReport, verify_samples, verify_samples_with, verify_step};
 
 use crate::robot::Robot;
-use crate::world::{Gripper, Pole, PoleShape, World};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use crate::world::{Gripper, World};
 use serde::Serialize;
 
 /// Simulation parameters. Motor gains are acceleration-based (rapier's default motor model):
@@ -140,45 +139,6 @@ pub enum SimError {
 /// (and a time past ~1e19 steps would overflow the step count).
 pub const MAX_STEP_DURATION_S: f64 = 3600.0;
 
-impl PoleGeom {
-    /// The solid of a world pole: section frame at the middle of the axis.
-    pub fn from_pole(pole: &Pole) -> PoleGeom {
-        let mid = pole.point(pole.length / 2.0);
-        let center = Isometry3::from_parts(
-            Translation3::from(mid.coords),
-            UnitQuaternion::from_rotation_matrix(&pole.section_rotation()),
-        );
-        let section = match pole.shape {
-            PoleShape::Cylinder => PoleSection::Cylinder {
-                radius: pole.size / 2.0,
-            },
-            PoleShape::Square => PoleSection::Square { side: pole.size },
-        };
-        PoleGeom {
-            id: pole.id.clone(),
-            section,
-            center,
-            half_length: pole.length / 2.0,
-        }
-    }
-}
-
-impl SimModel {
-    /// The robot re-rooted at the base gripper's grasp link, reporting original URDF frames.
-    pub fn new(robot: &Robot, base: Gripper) -> SimModel {
-        let (urdf, offsets) = robot.rerooted_urdf(base);
-        SimModel {
-            urdf,
-            base_grasp_link: base.grasp_link().to_string(),
-            swing_grasp_link: base.other().grasp_link().to_string(),
-            joint_names: robot.joints.iter().map(|j| j.name.clone()).collect(),
-            link_names: robot.links.iter().map(|l| l.name.clone()).collect(),
-            // new frame = URDF frame · offset, so URDF frame = new frame · offset⁻¹
-            frame_corrections: offsets.iter().map(|o| o.inverse()).collect(),
-        }
-    }
-}
-
 impl Simulation {
     /// The scene of a step: `robot` with `base` on foothold `base_foothold` of `world`, which
     /// also names the held pole.
@@ -193,13 +153,6 @@ impl Simulation {
             .footholds
             .get(base_foothold)
             .ok_or(SimError::Foothold(base_foothold))?;
-        let poles: Vec<PoleGeom> = world.poles.iter().map(PoleGeom::from_pole).collect();
-        Simulation::from_model(
-            &SimModel::new(robot, base),
-            &poles,
-            fh.frame,
-            Some(fh.pole),
-            cfg,
-        )
+        Simulation::build(robot, base, &world.poles, fh.frame, Some(fh.pole), cfg)
     }
 }
