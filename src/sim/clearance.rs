@@ -167,6 +167,111 @@ pub struct RunClearance {
     pub per_pole: Vec<f64>,
 }
 
+/// Every pair whose clearance is measured: each robot collider against each pole (but the
+/// base gripper's against the pole it holds) and against each non-adjacent robot collider.
+fn pairs(
+    robot: &[(usize, SharedShape, Pose)],
+    poles: &[(usize, SharedShape, Pose)],
+    adjacent: &[Vec<bool>],
+    in_base: &[bool],
+    held_pole: Option<usize>,
+) -> Vec<Pair> {
+    let mut pairs = Vec::new();
+    for (a, (ka, _, _)) in robot.iter().enumerate() {
+        for (pi, (pole, _, _)) in poles.iter().enumerate() {
+            if !(in_base[*ka] && held_pole == Some(*pole)) {
+                pairs.push(Pair::Pole {
+                    a,
+                    body_a: *ka,
+                    pole: pi,
+                    pole_id: *pole,
+                });
+            }
+        }
+        for (b, (kb, _, _)) in robot.iter().enumerate().skip(a + 1) {
+            if !adjacent[*ka][*kb] {
+                pairs.push(Pair::Link {
+                    a,
+                    body_a: *ka,
+                    b,
+                    body_b: *kb,
+                });
+            }
+        }
+    }
+    pairs.sort_by_key(side);
+    pairs
+}
+
+/// The body and the other side of a pair.
+fn side(p: &Pair) -> (usize, Side) {
+    match *p {
+        Pair::Pole {
+            body_a, pole_id, ..
+        } => (body_a, Side::Pole(pole_id)),
+        Pair::Link { body_a, body_b, .. } => (body_a, Side::Body(body_b)),
+    }
+}
+
+/// The runs of `pairs` (sorted by [`side`]) between one body and one other side.
+fn clusters(pairs: &[Pair]) -> Vec<Cluster> {
+    let mut clusters: Vec<Cluster> = Vec::new();
+    for (k, p) in pairs.iter().enumerate() {
+        let (body_a, other) = side(p);
+        match clusters.last_mut() {
+            Some(c) if c.body_a == body_a && c.other == other => c.range.end = k + 1,
+            _ => clusters.push(Cluster {
+                body_a,
+                other,
+                range: k..k + 1,
+            }),
+        }
+    }
+    clusters
+}
+
+/// The runs of `clusters` of one body against poles, or against links.
+fn groups(clusters: &[Cluster]) -> Vec<Group> {
+    let mut groups: Vec<Group> = Vec::new();
+    for (ci, c) in clusters.iter().enumerate() {
+        let links = matches!(c.other, Side::Body(_));
+        match groups.last_mut() {
+            Some(g) if g.body == c.body_a && g.links == links => g.range.end = ci + 1,
+            _ => groups.push(Group {
+                body: c.body_a,
+                links,
+                range: ci..ci + 1,
+            }),
+        }
+    }
+    groups
+}
+
+/// Per body, a sphere (body frame) containing the bounding spheres of its colliders.
+fn body_spheres(
+    robot: &[(usize, SharedShape, Pose)],
+    spheres: &[(Vector, f32)],
+    n_bodies: usize,
+) -> Vec<(Vector, f32)> {
+    (0..n_bodies)
+        .map(|k| {
+            let mine: Vec<(Vector, f32)> = robot
+                .iter()
+                .zip(spheres)
+                .filter(|((body, _, _), _)| *body == k)
+                .map(|((_, _, local), (c, r))| (local.transform_point(*c), *r))
+                .collect();
+            let n = mine.len().max(1) as f32;
+            let centre = mine.iter().map(|(c, _)| *c).sum::<Vector>() / n;
+            let radius = mine
+                .iter()
+                .map(|(c, r)| (*c - centre).length() + r)
+                .fold(0.0, f32::max);
+            (centre, radius)
+        })
+        .collect()
+}
+
 impl ClearanceModel {
     /// The model with exact distances below the margin (tolerance 0).
     pub fn new(
@@ -177,61 +282,9 @@ impl ClearanceModel {
         held_pole: Option<usize>,
         margin: f64,
     ) -> ClearanceModel {
-        let in_base = |k: usize| in_base_gripper[k];
-        let mut pairs = Vec::new();
-        for (a, (ka, _, _)) in robot.iter().enumerate() {
-            for (pi, (pole, _, _)) in poles.iter().enumerate() {
-                if !(in_base(*ka) && held_pole == Some(*pole)) {
-                    pairs.push(Pair::Pole {
-                        a,
-                        body_a: *ka,
-                        pole: pi,
-                        pole_id: *pole,
-                    });
-                }
-            }
-            for (b, (kb, _, _)) in robot.iter().enumerate().skip(a + 1) {
-                if !adjacent[*ka][*kb] {
-                    pairs.push(Pair::Link {
-                        a,
-                        body_a: *ka,
-                        b,
-                        body_b: *kb,
-                    });
-                }
-            }
-        }
-        let side = |p: &Pair| match *p {
-            Pair::Pole {
-                body_a, pole_id, ..
-            } => (body_a, Side::Pole(pole_id)),
-            Pair::Link { body_a, body_b, .. } => (body_a, Side::Body(body_b)),
-        };
-        pairs.sort_by_key(side);
-        let mut clusters: Vec<Cluster> = Vec::new();
-        for (k, p) in pairs.iter().enumerate() {
-            let (body_a, other) = side(p);
-            match clusters.last_mut() {
-                Some(c) if c.body_a == body_a && c.other == other => c.range.end = k + 1,
-                _ => clusters.push(Cluster {
-                    body_a,
-                    other,
-                    range: k..k + 1,
-                }),
-            }
-        }
-        let mut groups: Vec<Group> = Vec::new();
-        for (ci, c) in clusters.iter().enumerate() {
-            let links = matches!(c.other, Side::Body(_));
-            match groups.last_mut() {
-                Some(g) if g.body == c.body_a && g.links == links => g.range.end = ci + 1,
-                _ => groups.push(Group {
-                    body: c.body_a,
-                    links,
-                    range: ci..ci + 1,
-                }),
-            }
-        }
+        let pairs = pairs(&robot, &poles, adjacent, in_base_gripper, held_pole);
+        let clusters = clusters(&pairs);
+        let groups = groups(&clusters);
         let pole_aabbs = poles.iter().map(|(_, s, p)| s.compute_aabb(p)).collect();
         let spheres: Vec<(Vector, f32)> = robot
             .iter()
@@ -241,23 +294,7 @@ impl ClearanceModel {
             })
             .collect();
         let n_bodies = adjacent.len();
-        let body_spheres = (0..n_bodies)
-            .map(|k| {
-                let mine: Vec<(Vector, f32)> = robot
-                    .iter()
-                    .zip(&spheres)
-                    .filter(|((body, _, _), _)| *body == k)
-                    .map(|((_, _, local), (c, r))| (local.transform_point(*c), *r))
-                    .collect();
-                let n = mine.len().max(1) as f32;
-                let centre = mine.iter().map(|(c, _)| *c).sum::<Vector>() / n;
-                let radius = mine
-                    .iter()
-                    .map(|(c, r)| (*c - centre).length() + r)
-                    .fold(0.0, f32::max);
-                (centre, radius)
-            })
-            .collect();
+        let body_spheres = body_spheres(&robot, &spheres, n_bodies);
         let state = State {
             body_travel: vec![0.0; n_bodies],
             cluster_last: vec![UNKNOWN; clusters.len()],
@@ -337,10 +374,9 @@ impl ClearanceModel {
                 s.body_travel[group.body]
             };
             // The clusters within the margin at their last value, and the queued ones whose
-            // bound has fallen to it. Before the queue, every query looked at all of a body's
-            // clusters whenever the nearest one beyond the margin came within it, which was
-            // nearly every query in a large truss (callgrind, verify of paper-5d S1 with
-            // 5104 more poles around it: 69 k instructions per query).
+            // bound has fallen to it: only these are looked at, not all of a body's clusters
+            // (in a large truss some cluster beyond the margin comes within it at nearly
+            // every query).
             looked_at.clear();
             looked_at.extend(s.group_near[gi].drain(..).map(|ci| (ci, false)));
             while let Some(due) = s.group_far[gi].peek() {
@@ -410,6 +446,74 @@ impl ClearanceModel {
         }
     }
 
+    /// The value of pair `k` (its bodies placed by `s.bodies`, which travelled `travelled`):
+    /// its AABB gap where `skip(gap)`, else its exact signed distance or, when collider `a`
+    /// moved by at most the tolerance relative to the other side since the pair's last exact
+    /// query, that distance minus the motion bound (see [`Self::compute`]).
+    fn pair_value(
+        &self,
+        k: usize,
+        travelled: f64,
+        s: &mut State,
+        skip: impl Fn(f64) -> bool,
+    ) -> f64 {
+        let pair = self.pairs[k];
+        let a = match pair {
+            Pair::Pole { a, .. } | Pair::Link { a, .. } => a,
+        };
+        let (bodies, placed) = (&s.bodies, &mut s.placed);
+        let mut place = |i: usize| {
+            *placed[i].get_or_insert_with(|| {
+                let (body, shape, local) = &self.robot[i];
+                let pose = bodies[*body] * *local;
+                (pose, world_aabb(&**shape, &pose))
+            })
+        };
+        let (pose_a, aabb_a) = place(a);
+        let (shape_b, (pose_b, aabb_b)) = match pair {
+            Pair::Pole { pole, .. } => {
+                let (_, s, p) = &self.poles[pole];
+                (s, (*p, self.pole_aabbs[pole]))
+            }
+            Pair::Link { b, .. } => (&self.robot[b].1, place(b)),
+        };
+        let gap = aabb_gap(&aabb_a, &aabb_b) as f64;
+        let d = if skip(gap) {
+            gap
+        } else {
+            let cached = &mut s.exact[k];
+            let relative = pose_b.inv_mul(&pose_a);
+            let bound = cached.and_then(|c| {
+                let moved = motion_bound(&c.relative, &relative, self.spheres[a]);
+                let lb = c.distance - moved;
+                (moved <= self.tolerance && lb > self.tolerance).then_some(lb)
+            });
+            match bound {
+                Some(lb) => (lb as f64).max(gap),
+                None => {
+                    s.exact_queries += 1;
+                    let d = signed_distance(
+                        &pose_a,
+                        &*self.robot[a].1,
+                        &pose_b,
+                        &**shape_b,
+                        self.margin,
+                    );
+                    *cached = Some(Exact {
+                        distance: d as f32,
+                        relative,
+                    });
+                    d
+                }
+            }
+        };
+        s.last[k] = Last {
+            bound: d,
+            travel: travelled,
+        };
+        d
+    }
+
     /// The value of cluster `ci`: its last value minus the travel since, when that is neither
     /// a possible contact nor a possible new minimum of the run, else the minimum over its
     /// pairs (each bounded the same way before an AABB gap or an exact query). Folded into
@@ -436,65 +540,11 @@ impl ClearanceModel {
         } else {
             let mut best = f64::INFINITY;
             for k in cluster.range.clone() {
-                let pair = self.pairs[k];
-                let a = match pair {
-                    Pair::Pole { a, .. } | Pair::Link { a, .. } => a,
-                };
                 let lb = s.last[k].bound - (travelled - s.last[k].travel);
                 let d = if skip(lb, best) {
                     lb
                 } else {
-                    let (bodies, placed) = (&s.bodies, &mut s.placed);
-                    let mut place = |i: usize| {
-                        *placed[i].get_or_insert_with(|| {
-                            let (body, shape, local) = &self.robot[i];
-                            let pose = bodies[*body] * *local;
-                            (pose, world_aabb(&**shape, &pose))
-                        })
-                    };
-                    let (pose_a, aabb_a) = place(a);
-                    let (shape_b, (pose_b, aabb_b)) = match pair {
-                        Pair::Pole { pole, .. } => {
-                            let (_, s, p) = &self.poles[pole];
-                            (s, (*p, self.pole_aabbs[pole]))
-                        }
-                        Pair::Link { b, .. } => (&self.robot[b].1, place(b)),
-                    };
-                    let gap = aabb_gap(&aabb_a, &aabb_b) as f64;
-                    let d = if skip(gap, best) {
-                        gap
-                    } else {
-                        let cached = &mut s.exact[k];
-                        let relative = pose_b.inv_mul(&pose_a);
-                        let bound = cached.and_then(|c| {
-                            let moved = motion_bound(&c.relative, &relative, self.spheres[a]);
-                            let lb = c.distance - moved;
-                            (moved <= self.tolerance && lb > self.tolerance).then_some(lb)
-                        });
-                        match bound {
-                            Some(lb) => (lb as f64).max(gap),
-                            None => {
-                                s.exact_queries += 1;
-                                let d = signed_distance(
-                                    &pose_a,
-                                    &*self.robot[a].1,
-                                    &pose_b,
-                                    &**shape_b,
-                                    self.margin,
-                                );
-                                *cached = Some(Exact {
-                                    distance: d as f32,
-                                    relative,
-                                });
-                                d
-                            }
-                        }
-                    };
-                    s.last[k] = Last {
-                        bound: d,
-                        travel: travelled,
-                    };
-                    d
+                    self.pair_value(k, travelled, s, |gap| skip(gap, best))
                 };
                 best = best.min(d);
             }
@@ -710,14 +760,10 @@ mod tests {
         against_brute_force(walk.len(), 60, |i| walk[i]);
     }
 
-    /// Runs the model over body 1 at `body1_at(i)` (body 0 fixed), with `extra_poles` more
-    /// thin boxes scattered over 2 m, and checks each step's minimum and the run minima so
-    /// far against brute-force exact distances; the number of exact queries it made.
-    fn against_brute_force(
-        n: usize,
-        extra_poles: usize,
-        body1_at: impl Fn(usize) -> Pose,
-    ) -> usize {
+    type Colliders = Vec<(usize, SharedShape, Pose)>;
+
+    /// The robot's colliders and the poles of [`against_brute_force`].
+    fn brute_force_scene(extra_poles: usize) -> (Colliders, Colliders) {
         // Balls and boxes, whose parry distances are exact to a few µm (GJK on a cylinder is
         // only to ~0.3 mm in f32): body 1, a ball and a box off its body origin, moves past body 0,
         // through contact, and past a near and a far pole.
@@ -763,6 +809,37 @@ mod tests {
                 Pose::new(at, turn),
             ));
         }
+        (robot, poles)
+    }
+
+    /// Exact minimum distances per body and per pole, every pair queried.
+    fn brute_force(robot: &Colliders, poles: &Colliders, body_poses: &[Pose; 2]) -> Vec<f64> {
+        let pose = |k: usize| body_poses[robot[k].0] * robot[k].2;
+        let mut per_body = [f64::INFINITY; 2];
+        let mut per_pole = vec![f64::INFINITY; poles.len()];
+        for (p, (_, s, pp)) in poles.iter().enumerate() {
+            for (k, (body, sk, _)) in robot.iter().enumerate() {
+                let d = signed_distance(&pose(k), &**sk, pp, &**s, 1.0);
+                per_body[*body] = per_body[*body].min(d);
+                per_pole[p] = per_pole[p].min(d);
+            }
+        }
+        for k in 1..robot.len() {
+            let d = signed_distance(&pose(0), &*robot[0].1, &pose(k), &*robot[k].1, 1.0);
+            per_body = [per_body[0].min(d), per_body[1].min(d)];
+        }
+        per_body.iter().chain(&per_pole).copied().collect()
+    }
+
+    /// Runs the model over body 1 at `body1_at(i)` (body 0 fixed), with `extra_poles` more
+    /// thin boxes scattered over 2 m, and checks each step's minimum and the run minima so
+    /// far against brute-force exact distances; the number of exact queries it made.
+    fn against_brute_force(
+        n: usize,
+        extra_poles: usize,
+        body1_at: impl Fn(usize) -> Pose,
+    ) -> usize {
+        let (robot, poles) = brute_force_scene(extra_poles);
         let n_poles = poles.len();
         let adjacent = vec![vec![true, false], vec![false, true]];
         let (margin, tol) = (0.05, 2e-4);
@@ -784,25 +861,11 @@ mod tests {
         for i in 0..n {
             let body_poses = [Pose::IDENTITY, body1_at(i)];
             let got = model.compute(body_poses);
-            // Brute force: every pair, exact.
-            let pose = |k: usize| body_poses[robot[k].0] * robot[k].2;
-            let mut per_body = [f64::INFINITY; 2];
-            let mut per_pole = vec![f64::INFINITY; n_poles];
-            for (p, (_, s, pp)) in poles.iter().enumerate() {
-                for (k, (body, sk, _)) in robot.iter().enumerate() {
-                    let d = signed_distance(&pose(k), &**sk, pp, &**s, 1.0);
-                    per_body[*body] = per_body[*body].min(d);
-                    per_pole[p] = per_pole[p].min(d);
-                }
-            }
-            for k in 1..robot.len() {
-                let d = signed_distance(&pose(0), &*robot[0].1, &pose(k), &*robot[k].1, 1.0);
-                per_body = [per_body[0].min(d), per_body[1].min(d)];
-            }
-            let brute_min = per_body[0].min(per_body[1]);
+            let brute = brute_force(&robot, &poles, &body_poses);
+            let brute_min = brute[0].min(brute[1]);
             worst_above = worst_above.max(got - brute_min);
             assert_eq!(brute_min <= 0.0, got <= 0.0, "step {i}: {got}");
-            for (k, x) in per_body.iter().chain(&per_pole).enumerate() {
+            for (k, x) in brute.iter().enumerate() {
                 run_brute[k] = run_brute[k].min(*x);
             }
             let run = model.run_minima();

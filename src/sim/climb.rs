@@ -172,34 +172,6 @@ pub enum ClimbError {
     BaseLink(String),
 }
 
-/// `verify_samples` with every frame forwarded to the climb observer on the climb's clock
-/// (`at` = leg index, start time, whether this is a switch hold); a `Break` sets `stop`.
-#[allow(clippy::too_many_arguments)]
-fn run_leg(
-    sim: &mut Simulation,
-    step_id: &str,
-    samples: &[Sample],
-    target: &Isometry3<f64>,
-    verdict: &dyn Fn(&[f64]) -> bool,
-    at: (usize, f64, bool),
-    observer: &mut dyn FnMut(&ClimbEvent) -> ControlFlow<()>,
-    stop: &mut bool,
-) -> Result<VerifyReport, SimError> {
-    let (index, t0, switching) = at;
-    verify_samples(sim, step_id, samples, target, verdict, &mut |f| {
-        let g = StepFrame {
-            time: t0 + f.time,
-            ..*f
-        };
-        *stop |= observer(&ClimbEvent::Frame {
-            index,
-            frame: &g,
-            switching,
-        })
-        .is_break();
-    })
-}
-
 /// Largest position and rotation change of corresponding poses, and the index of the worst.
 fn max_jump(a: &[Isometry3<f64>], b: &[Isometry3<f64>]) -> (f64, f64, usize) {
     let mut out = (0.0, 0.0, 0);
@@ -214,21 +186,16 @@ fn max_jump(a: &[Isometry3<f64>], b: &[Isometry3<f64>]) -> (f64, f64, usize) {
     out
 }
 
-/// Runs `legs` as one climb: leg 0 from its plan's first sample at rest, every later leg in a
-/// simulation rooted at its base gripper and started from the joint state the previous leg
-/// (and its switch hold) ended in; the leg's motor targets start there and join its plan at
-/// the second sample. `planner_in_collision(k)` is the planner's checker for leg k's base.
-/// Times handed to `observer` continue across legs. The run stops at the end of a leg that
-/// failed (its motion or its switch: a gripper that did not arrive cannot take the base) or
-/// once `observer` returned `Break`; the report then has fewer steps and does not pass.
-pub fn verify_climb<'a>(
+/// The legs must chain (each base is the gripper that arrived, on the foothold it arrived
+/// at), each plan must start where the leg before it ended (the next leg starts from the
+/// simulated joints; the planner writes the same vector), and each leg must start holding
+/// its from-foothold.
+fn check_legs(
     robot: &Robot,
     world: &World,
     legs: &[ClimbLeg],
-    planner_in_collision: &dyn Fn(usize) -> PlannerVerdict<'a>,
     cfg: &SimConfig,
-    observer: &mut dyn FnMut(&ClimbEvent) -> ControlFlow<()>,
-) -> Result<ClimbReport, ClimbError> {
+) -> Result<(), ClimbError> {
     if legs.is_empty() {
         return Err(ClimbError::Empty);
     }
@@ -236,8 +203,6 @@ pub fn verify_climb<'a>(
         if w[1].base != w[0].base.other() || w[1].base_foothold != w[0].target_foothold {
             return Err(ClimbError::Chain(w[1].step.id.clone()));
         }
-        // The next leg starts from the simulated joints, so its plan must start where the
-        // leg before it ended (the planner writes the same vector).
         let (end, start) = (w[0].step.samples.last(), w[1].step.samples.first());
         if let (Some(end), Some(start)) = (end, start) {
             let jump_rad = end
@@ -255,123 +220,214 @@ pub fn verify_climb<'a>(
             }
         }
     }
-    let frame_of = |i: usize| {
-        world
-            .footholds
-            .get(i)
-            .map(|f| f.frame)
-            .ok_or(SimError::Foothold(i))
-    };
     for leg in legs {
-        check_start(
-            robot,
-            leg.base,
-            &frame_of(leg.base_foothold)?,
-            leg.step,
-            cfg,
-        )?;
+        let base_frame = foothold_frame(world, leg.base_foothold)?;
+        check_start(robot, leg.base, &base_frame, leg.step, cfg)?;
     }
-    let hold_cfg = SimConfig {
-        settle_s: SWITCH_HOLD_S,
-        ..cfg.clone()
+    Ok(())
+}
+
+fn foothold_frame(world: &World, i: usize) -> Result<Isometry3<f64>, SimError> {
+    world
+        .footholds
+        .get(i)
+        .map(|f| f.frame)
+        .ok_or(SimError::Foothold(i))
+}
+
+/// A climb being run: the climb clock and the observer, which may ask to stop.
+struct ClimbRun<'r, 'o> {
+    robot: &'r Robot,
+    world: &'r World,
+    cfg: &'r SimConfig,
+    observer: &'o mut dyn FnMut(&ClimbEvent) -> ControlFlow<()>,
+    /// Climb time so far, seconds.
+    time: f64,
+    /// The observer returned `Break`.
+    stop: bool,
+}
+
+impl ClimbRun<'_, '_> {
+    fn tell(&mut self, event: &ClimbEvent) {
+        self.stop |= (self.observer)(event).is_break();
+    }
+
+    /// `verify_samples` from the climb clock on, with every frame forwarded to the observer
+    /// on that clock as part of leg `index` (`switching`: its switch hold); the clock then
+    /// advances by the run's time.
+    fn run_leg(
+        &mut self,
+        sim: &mut Simulation,
+        (step_id, samples): (&str, &[Sample]),
+        target: &Isometry3<f64>,
+        verdict: &dyn Fn(&[f64]) -> bool,
+        (index, switching): (usize, bool),
+    ) -> Result<VerifyReport, SimError> {
+        let t0 = self.time;
+        let (observer, stop) = (&mut *self.observer, &mut self.stop);
+        let report = verify_samples(sim, step_id, samples, target, verdict, &mut |f| {
+            let g = StepFrame {
+                time: t0 + f.time,
+                ..*f
+            };
+            *stop |= observer(&ClimbEvent::Frame {
+                index,
+                frame: &g,
+                switching,
+            })
+            .is_break();
+        })?;
+        self.time += report.sim_time_s;
+        Ok(report)
+    }
+
+    /// The switch from `prev` (the simulation leg `prev_index` ended in) to leg `index`: a
+    /// simulation rooted at the new base takes the joint state over and holds it for
+    /// [`SWITCH_HOLD_S`]; then `sim` (the leg's) is set to the state the hold ended in, and
+    /// so is the first motor target in `samples`.
+    fn switch(
+        &mut self,
+        legs: &[ClimbLeg],
+        (index, prev_index): (usize, usize),
+        prev: &Simulation,
+        sim: &mut Simulation,
+        samples: &mut [Sample],
+        verdict: &dyn Fn(&[f64]) -> bool,
+    ) -> Result<SwitchReport, ClimbError> {
+        let (leg, cfg) = (&legs[index], self.cfg);
+        let q_end = prev.joint_positions();
+        let dropped = prev
+            .joint_velocities()
+            .iter()
+            .fold(0.0, |m, v| v.abs().max(m));
+        let hold_cfg = SimConfig {
+            settle_s: SWITCH_HOLD_S,
+            ..cfg.clone()
+        };
+        let mut hold_sim = Simulation::new(
+            self.robot,
+            self.world,
+            leg.base,
+            leg.base_foothold,
+            &hold_cfg,
+        )?;
+        hold_sim.set_configuration(&q_end)?;
+        let (jump, rot, worst) = max_jump(&prev.link_poses(), &hold_sim.link_poses());
+        let q_new = hold_sim.joint_positions();
+        let joint_jump = q_end
+            .iter()
+            .zip(&q_new)
+            .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()));
+        // Simulated states become motor targets here, inside the joint limits: where the
+        // plan touches a limit the simulated joint can be past it by the tracking error.
+        let hold_samples = [Sample {
+            t: 0.0,
+            q: clamped_into_limits(&q_end, hold_sim.joint_limits()),
+        }];
+        let released = foothold_frame(self.world, legs[prev_index].base_foothold)?;
+        let t0 = self.time;
+        let hold = self.run_leg(
+            &mut hold_sim,
+            (&leg.step.id, &hold_samples),
+            &released,
+            verdict,
+            (index, true),
+        )?;
+        let q_hold = hold_sim.joint_positions();
+        sim.set_configuration(&q_hold)?;
+        let (resume_jump_m, _, _) = max_jump(&hold_sim.link_poses(), &sim.link_poses());
+        samples[0].q = clamped_into_limits(&q_hold, sim.joint_limits());
+        Ok(SwitchReport {
+            from_step: legs[prev_index].step.id.clone(),
+            to_step: leg.step.id.clone(),
+            new_base: leg.base.grasp_link().to_string(),
+            time: t0,
+            max_link_jump_m: jump,
+            max_link_rotation_jump_rad: rot,
+            worst_link: sim.link_names().get(worst).cloned().unwrap_or_default(),
+            max_joint_jump_rad: joint_jump,
+            dropped_joint_speed_rad_s: dropped,
+            resume_jump_m,
+            pass: hold.pass
+                && jump.max(resume_jump_m) <= cfg.final_position_tol
+                && rot <= cfg.final_orientation_tol,
+            hold,
+        })
+    }
+}
+
+/// Runs `legs` as one climb: leg 0 from its plan's first sample at rest, every later leg in a
+/// simulation rooted at its base gripper and started from the joint state the previous leg
+/// (and its switch hold) ended in; the leg's motor targets start there and join its plan at
+/// the second sample. `planner_in_collision(k)` is the planner's checker for leg k's base.
+/// Times handed to `observer` continue across legs. The run stops at the end of a leg that
+/// failed (its motion or its switch: a gripper that did not arrive cannot take the base) or
+/// once `observer` returned `Break`; the report then has fewer steps and does not pass.
+pub fn verify_climb<'a>(
+    robot: &Robot,
+    world: &World,
+    legs: &[ClimbLeg],
+    planner_in_collision: &dyn Fn(usize) -> PlannerVerdict<'a>,
+    cfg: &SimConfig,
+    observer: &mut dyn FnMut(&ClimbEvent) -> ControlFlow<()>,
+) -> Result<ClimbReport, ClimbError> {
+    check_legs(robot, world, legs, cfg)?;
+    let mut run = ClimbRun {
+        robot,
+        world,
+        cfg,
+        observer,
+        time: 0.0,
+        stop: false,
     };
     let mut steps = Vec::new();
     let mut switches = Vec::new();
-    let mut time = 0.0;
-    // The previous leg's end: its simulation (for the link poses) and joint state.
+    // The previous leg's end: its simulation (for the link poses) and its index.
     let mut last: Option<(Simulation, usize)> = None;
     for (index, leg) in legs.iter().enumerate() {
-        let mut stop = observer(&ClimbEvent::LegStart { index, time }).is_break();
+        run.stop = false;
+        run.tell(&ClimbEvent::LegStart {
+            index,
+            time: run.time,
+        });
         let verdict = planner_in_collision(index);
-        let target = frame_of(leg.target_foothold)?;
+        let target = foothold_frame(world, leg.target_foothold)?;
         let mut samples: Vec<Sample> = leg.step.samples.clone();
         let mut sim = Simulation::new(robot, world, leg.base, leg.base_foothold, cfg)?;
         let mut switch_pass = true;
         if let Some((prev, prev_index)) = last.take() {
-            let q_end = prev.joint_positions();
-            let dropped = prev
-                .joint_velocities()
-                .iter()
-                .fold(0.0, |m, v| v.abs().max(m));
-            let mut hold_sim =
-                Simulation::new(robot, world, leg.base, leg.base_foothold, &hold_cfg)?;
-            hold_sim.set_configuration(&q_end)?;
-            let (jump, rot, worst) = max_jump(&prev.link_poses(), &hold_sim.link_poses());
-            let q_new = hold_sim.joint_positions();
-            let joint_jump = q_end
-                .iter()
-                .zip(&q_new)
-                .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()));
-            // Simulated states become motor targets here, inside the joint limits: where the
-            // plan touches a limit the simulated joint can be past it by the tracking error.
-            let hold_samples = [Sample {
-                t: 0.0,
-                q: clamped_into_limits(&q_end, hold_sim.joint_limits()),
-            }];
-            let released = frame_of(legs[prev_index].base_foothold)?;
-            let t0 = time;
-            let hold = run_leg(
-                &mut hold_sim,
-                &leg.step.id,
-                &hold_samples,
-                &released,
+            let report = run.switch(
+                legs,
+                (index, prev_index),
+                &prev,
+                &mut sim,
+                &mut samples,
                 verdict.as_ref(),
-                (index, t0, true),
-                observer,
-                &mut stop,
             )?;
-            time += hold.sim_time_s;
-            let q_hold = hold_sim.joint_positions();
-            sim.set_configuration(&q_hold)?;
-            let (resume_jump_m, _, _) = max_jump(&hold_sim.link_poses(), &sim.link_poses());
-            samples[0].q = clamped_into_limits(&q_hold, sim.joint_limits());
-            let report = SwitchReport {
-                from_step: legs[prev_index].step.id.clone(),
-                to_step: leg.step.id.clone(),
-                new_base: leg.base.grasp_link().to_string(),
-                time: t0,
-                max_link_jump_m: jump,
-                max_link_rotation_jump_rad: rot,
-                worst_link: sim.link_names().get(worst).cloned().unwrap_or_default(),
-                max_joint_jump_rad: joint_jump,
-                dropped_joint_speed_rad_s: dropped,
-                resume_jump_m,
-                pass: hold.pass
-                    && jump.max(resume_jump_m) <= cfg.final_position_tol
-                    && rot <= cfg.final_orientation_tol,
-                hold,
-            };
-            stop |= observer(&ClimbEvent::Switch {
+            run.tell(&ClimbEvent::Switch {
                 index,
                 report: &report,
-            })
-            .is_break();
+            });
             switch_pass = report.pass;
             switches.push(report);
         }
-        let t0 = time;
-        let report = run_leg(
+        let report = run.run_leg(
             &mut sim,
-            &leg.step.id,
-            &samples,
+            (&leg.step.id, &samples),
             &target,
             verdict.as_ref(),
-            (index, t0, false),
-            observer,
-            &mut stop,
+            (index, false),
         )?;
-        time += report.sim_time_s;
-        stop |= observer(&ClimbEvent::LegEnd {
+        run.tell(&ClimbEvent::LegEnd {
             index,
-            time,
+            time: run.time,
             report: &report,
-        })
-        .is_break();
+        });
         // A gripper that did not arrive cannot take the base: the climb ends at a failure.
         let failed = !report.pass || !switch_pass;
         steps.push(report);
         last = Some((sim, index));
-        if stop || failed {
+        if run.stop || failed {
             break;
         }
     }
@@ -391,7 +447,7 @@ pub fn verify_climb<'a>(
             .fold(0.0, f64::max),
         steps,
         switches,
-        sim_time_s: time,
+        sim_time_s: run.time,
     })
 }
 

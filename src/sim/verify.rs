@@ -272,35 +272,70 @@ pub fn verify_samples_with(
     let n_motion = (duration / cfg.dt - 1e-9).ceil().max(0.0) as usize;
     let n_total = n_motion + (cfg.settle_s / cfg.dt - 1e-9).ceil().max(0.0) as usize;
 
-    let mut tracking = Tracking::default();
-    let mut cross = CrossCheck::default();
-    let mut contacts: BTreeMap<(String, Other), ContactSummary> = BTreeMap::new();
-    let mut near: BTreeMap<(String, Other), NearMissSummary> = BTreeMap::new();
-    let mut any_penetration = false;
-
+    let mut tally = Tally::default();
     let (mut q_t, mut qd_t, mut q) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; dof]);
     for k in 0..n_total {
         let time = (k + 1) as f64 * cfg.dt;
         plan_target_into(samples, t0 + time, &mut q_t, &mut qd_t);
         sim.step(&q_t, &qd_t)?;
         sim.joint_positions_into(&mut q);
+        tally.track(sim, &q, &q_t)?;
+        let clearance = sim.clearance();
+        let planner = planner_in_collision(&q);
+        tally.judge(sim, clearance, planner);
+        if let Some(observer) = observer.as_mut() {
+            observer(&StepFrame {
+                time,
+                q_planned: &q_t,
+                qd_planned: &qd_t,
+                q: &q,
+                contacts: sim.contacts_this_step(),
+                near_misses: sim.near_misses(),
+                clearance_m: clearance,
+                planner_in_collision: planner,
+                settling: k >= n_motion,
+                sim,
+            });
+        }
+    }
+    let wall_time_s = wall.elapsed().as_secs_f64();
+    Ok(tally.report(sim, step_id, samples, target, n_total, wall_time_s))
+}
+
+/// What a run has seen, physics step by physics step.
+#[derive(Default)]
+struct Tally {
+    tracking: Tracking,
+    cross: CrossCheck,
+    contacts: BTreeMap<(String, Other), ContactSummary>,
+    near: BTreeMap<(String, Other), NearMissSummary>,
+    any_penetration: bool,
+}
+
+impl Tally {
+    /// The joint error and the swinging grasp frame's error against the URDF model at the
+    /// motor target `q_t`.
+    fn track(&mut self, sim: &Simulation, q: &[f64], q_t: &[f64]) -> Result<(), SimError> {
         let err = q
             .iter()
-            .zip(&q_t)
+            .zip(q_t)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        tracking.max_joint_error_rad = tracking.max_joint_error_rad.max(err);
-        let actual = sim.swing_grasp_pose();
-        let planned = sim.swing_grasp_pose_at(&q_t)?;
-        let (dp, da) = pose_error(&actual, &planned);
-        tracking.max_grasp_position_error_m = tracking.max_grasp_position_error_m.max(dp);
-        tracking.max_grasp_orientation_error_rad = tracking.max_grasp_orientation_error_rad.max(da);
+        let t = &mut self.tracking;
+        t.max_joint_error_rad = t.max_joint_error_rad.max(err);
+        let (dp, da) = pose_error(&sim.swing_grasp_pose(), &sim.swing_grasp_pose_at(q_t)?);
+        t.max_grasp_position_error_m = t.max_grasp_position_error_m.max(dp);
+        t.max_grasp_orientation_error_rad = t.max_grasp_orientation_error_rad.max(da);
+        Ok(())
+    }
 
-        let clearance = sim.clearance();
+    /// The step's physics verdict (a contact, or a clearance ≤ 0) against the planner's, and
+    /// its contacts and near misses summed per pair.
+    fn judge(&mut self, sim: &Simulation, clearance: f64, planner: bool) {
         let step_contacts = sim.contacts_this_step();
         let physics_collision = !step_contacts.is_empty() || clearance <= 0.0;
-        any_penetration |= clearance <= 0.0;
-        let planner = planner_in_collision(&q);
+        self.any_penetration |= clearance <= 0.0;
+        let cross = &mut self.cross;
         match (planner, physics_collision) {
             (false, false) => cross.both_free += 1,
             (true, true) => cross.both_collision += 1,
@@ -308,7 +343,8 @@ pub fn verify_samples_with(
             (true, false) => cross.conservative += 1,
         }
         for c in step_contacts {
-            let e = contacts
+            let e = self
+                .contacts
                 .entry((c.link.clone(), c.other.clone()))
                 .or_insert(ContactSummary {
                     link: c.link.clone(),
@@ -329,7 +365,8 @@ pub fn verify_samples_with(
             }
         }
         for n in sim.near_misses() {
-            let e = near
+            let e = self
+                .near
                 .entry((n.link.clone(), n.other.clone()))
                 .or_insert(NearMissSummary {
                     link: n.link.clone(),
@@ -342,74 +379,70 @@ pub fn verify_samples_with(
                 e.time = n.time;
             }
         }
-
-        if let Some(observer) = observer.as_mut() {
-            observer(&StepFrame {
-                time,
-                q_planned: &q_t,
-                qd_planned: &qd_t,
-                q: &q,
-                contacts: sim.contacts_this_step(),
-                near_misses: sim.near_misses(),
-                clearance_m: clearance,
-                planner_in_collision: planner,
-                settling: k >= n_motion,
-                sim,
-            });
-        }
     }
 
-    let (dp, da) = pose_error(&sim.swing_grasp_pose(), target);
-    tracking.final_position_error_m = dp;
-    tracking.final_orientation_error_rad = da;
-    let wall_time_s = wall.elapsed().as_secs_f64();
-    let sim_time_s = n_total as f64 * cfg.dt;
-    let near_misses: Vec<NearMissSummary> = near.into_values().collect();
-    let near_miss_min_gap_m = near_misses.iter().map(|n| n.min_gap_m).reduce(f64::min);
-    let contacts: Vec<ContactSummary> = contacts.into_values().collect();
-    let joint_limit_violations = limit_violations(samples, sim.joint_limits());
-    let pass = contacts.is_empty()
-        && joint_limit_violations.is_empty()
-        && !any_penetration
-        && cross.unsafe_steps == 0
-        && dp <= cfg.final_position_tol
-        && da <= cfg.final_orientation_tol;
-    let run = sim.clearance_run_minima();
-    let named = |names: &[String], v: &[f64]| {
-        names
-            .iter()
-            .zip(v)
-            .map(|(n, m)| NamedClearance {
-                name: n.clone(),
-                min_m: *m,
-            })
-            .collect::<Vec<_>>()
-    };
-    Ok(VerifyReport {
-        step: step_id.to_string(),
-        pass,
-        contacts,
-        joint_limit_violations,
-        near_misses,
-        near_miss_min_gap_m,
-        collision_events_started: sim.collision_events_started(),
-        cross_check: cross,
-        tracking,
-        clearance: ClearanceReport {
-            min_m: run.per_body.iter().copied().fold(f64::INFINITY, f64::min),
-            exact_below_m: cfg.clearance_margin,
-            per_link: named(&sim.body_names(), &run.per_body),
-            per_pole: named(sim.pole_ids(), &run.per_pole),
-        },
-        steps: n_total,
-        sim_time_s,
-        wall_time_s,
-        realtime_factor: if wall_time_s > 0.0 {
-            sim_time_s / wall_time_s
-        } else {
-            f64::INFINITY
-        },
-    })
+    /// The verdict after `n_steps` physics steps, with the final error against `target`.
+    fn report(
+        mut self,
+        sim: &Simulation,
+        step_id: &str,
+        samples: &[Sample],
+        target: &Isometry3<f64>,
+        n_steps: usize,
+        wall_time_s: f64,
+    ) -> VerifyReport {
+        let cfg = sim.config();
+        let (dp, da) = pose_error(&sim.swing_grasp_pose(), target);
+        self.tracking.final_position_error_m = dp;
+        self.tracking.final_orientation_error_rad = da;
+        let sim_time_s = n_steps as f64 * cfg.dt;
+        let near_misses: Vec<NearMissSummary> = self.near.into_values().collect();
+        let near_miss_min_gap_m = near_misses.iter().map(|n| n.min_gap_m).reduce(f64::min);
+        let contacts: Vec<ContactSummary> = self.contacts.into_values().collect();
+        let joint_limit_violations = limit_violations(samples, sim.joint_limits());
+        let pass = contacts.is_empty()
+            && joint_limit_violations.is_empty()
+            && !self.any_penetration
+            && self.cross.unsafe_steps == 0
+            && dp <= cfg.final_position_tol
+            && da <= cfg.final_orientation_tol;
+        let run = sim.clearance_run_minima();
+        let named = |names: &[String], v: &[f64]| {
+            names
+                .iter()
+                .zip(v)
+                .map(|(n, m)| NamedClearance {
+                    name: n.clone(),
+                    min_m: *m,
+                })
+                .collect::<Vec<_>>()
+        };
+        VerifyReport {
+            step: step_id.to_string(),
+            pass,
+            contacts,
+            joint_limit_violations,
+            near_misses,
+            near_miss_min_gap_m,
+            collision_events_started: sim.collision_events_started(),
+            cross_check: self.cross,
+            tracking: self.tracking,
+            clearance: ClearanceReport {
+                min_m: run.per_body.iter().copied().fold(f64::INFINITY, f64::min),
+                exact_below_m: cfg.clearance_margin,
+                per_link: named(&sim.body_names(), &run.per_body),
+                per_pole: named(sim.pole_ids(), &run.per_pole),
+            },
+            steps: n_steps,
+            sim_time_s,
+            wall_time_s,
+            realtime_factor: if wall_time_s > 0.0 {
+                sim_time_s / wall_time_s
+            } else {
+                f64::INFINITY
+            },
+        }
+    }
 }
 
 /// Position error, metres, and rotation angle between two frames, radians.
