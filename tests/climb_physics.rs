@@ -1,4 +1,4 @@
-//! A whole climb as one physics run (issue #7): the plan hands over the same physical
+//! A whole climb as one physics run: the plan hands over the same physical
 //! configuration at every base switch, the one-run simulation keeps it (no teleporting), and
 //! both climbs plan and verify with zero contacts over 10 seeds.
 

@@ -220,7 +220,7 @@ fn a_free_swing_under_gravity_loses_its_energy_only_to_the_urdf_joint_damping() 
 fn urdf_joint_friction_holds_the_arm_that_gravity_would_swing() {
     // The free swing above (Climbot-5D, base g1), with the URDF's `<dynamics friction>` set
     // on every joint. rapier's dry friction is a velocity constraint solved with the others,
-    // so far above the gravity torque a joint still creeps (measured in 0.2 s: 0.55 rad
+    // so far above the gravity torque a joint still creeps (in 0.2 s: 0.55 rad
     // without friction, 0.21 rad at 5 N·m, 0.025 rad at 1000 N·m; 0.0068 rad with 4 solver
     // iterations, 0.0017 with 16).
     let world = swing_world();

@@ -145,8 +145,8 @@ impl Recorder {
         }
         let file = File::create(&partial).map_err(io)?;
         // Single-threaded zstd: multithreaded output would depend on the machine's core count.
-        // Level 1, not the default 3: verify paper-6d S1 took 0.1021 s against 0.1058 s wall
-        // (medians of 12 alternating runs) and wrote 619 008 B against 634 018 B.
+        // Level 1, not the default 3: it is faster, and on these recordings it even compresses
+        // a little better.
         let options = McapWriteOptions::new()
             .compression(Some(McapCompression::Zstd))
             .compression_level(1)

@@ -1,6 +1,6 @@
 //! The planner's link model: capsules derived from the URDF collision shapes that contain
-//! them (conservative, DESIGN.md), so that collision checking reduces to the segment–segment
-//! distance of the paper's Algorithm 1.
+//! them (conservative: a capsule clear of a pole proves its shapes clear), so that collision
+//! checking reduces to the segment–segment distance of the paper's Algorithm 1.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;

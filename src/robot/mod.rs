@@ -73,7 +73,7 @@ pub struct LinkInfo {
     pub group: usize,
 }
 
-/// Arm lengths read from the URDF at zero configuration (DESIGN.md, "Robots").
+/// Arm lengths read from the URDF at zero configuration (the paper's l1..l4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Dims {
     /// g1_grasp → t1 axis

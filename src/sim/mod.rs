@@ -53,7 +53,8 @@ pub struct SimConfig {
     pub solver_iterations: usize,
     /// rapier's contact prediction distance, metres: pairs closer than this are in the narrow
     /// phase, and reported as near misses while apart. It must exceed a link's motion in one
-    /// step (under 1 mm at the joint speed limits); 5 mm costs ~6% less than rapier's 2 cm.
+    /// step (under 1 mm at the joint speed limits); below rapier's 2 cm default, fewer pairs
+    /// that stay apart enter the narrow phase.
     pub prediction_distance: f64,
 }
 

@@ -1,5 +1,5 @@
 //! The truss world: poles, footholds (eq. 2–3), steps and climbs, loaded from TOML with
-//! errors that name the file, the line and the item (DESIGN.md, "World file (TOML)").
+//! errors that name the file, the line and the item (the format: docs/world-format.md).
 
 mod frame;
 mod parse;

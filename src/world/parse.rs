@@ -87,8 +87,7 @@ struct Source<'a> {
     text: &'a str,
     path: &'a str,
     /// Byte offset of every newline, ascending: a line lookup is a binary search, not a
-    /// scan of the text (one per item made parsing quadratic: 504 poles took 220 M
-    /// instructions, half of a `verify`).
+    /// scan of the text (a scan per item would make parsing quadratic in the items).
     newlines: Vec<usize>,
 }
 
@@ -169,7 +168,7 @@ fn item_spans(text: &str) -> Vec<(Range<usize>, String)> {
 pub(super) fn parse(text: &str, path: &str, base_dir: &Path) -> Result<World, WorldError> {
     let src = Source::new(text, path);
     // The text is parsed once; only a failure is parsed again, to tell a syntax error from
-    // a schema one (two parses were 45 % of loading a 5128-pole world).
+    // a schema one (a second parse of a valid file would double the cost of loading it).
     let raw: RawWorld = match toml::from_str(text) {
         Ok(raw) => raw,
         Err(e) => {
