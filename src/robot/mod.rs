@@ -176,6 +176,133 @@ fn check_visual(visual: &urdf_rs::Visual) -> Result<(), String> {
     check_origin(&visual.origin).map(|_| ())
 }
 
+/// A URDF link checked and with its collision shapes and their bounding capsules; an error
+/// names the link.
+fn link_info(l: &urdf_rs::Link) -> Result<LinkInfo, String> {
+    let mut shapes = Vec::new();
+    let mut capsules = Vec::new();
+    check_inertial(&l.inertial)
+        .and_then(|()| l.visual.iter().try_for_each(check_visual))
+        .map_err(|m| format!("link \"{}\": {m}", l.name))?;
+    for c in &l.collision {
+        let origin =
+            check_origin(&c.origin).map_err(|m| format!("link \"{}\": collision {m}", l.name))?;
+        let shape = capsule::shape_from_urdf(&c.geometry).ok_or_else(|| {
+            format!(
+                "link \"{}\": collision geometry must be a box, cylinder or sphere with finite sizes from 0 to {} m",
+                l.name,
+                capsule::MAX_URDF_LENGTH_M
+            )
+        })?;
+        capsules.extend(capsule::bounding_capsules(&shape, &origin));
+        shapes.push((shape, origin));
+    }
+    Ok(LinkInfo {
+        name: l.name.clone(),
+        shapes,
+        capsules,
+        group: 0,
+    })
+}
+
+/// A revolute joint as an actuated joint with its unit axis (`None` for a fixed joint),
+/// checked: a finite non-zero axis, finite limits with lower < upper, a positive velocity and
+/// effort, and a finite `<dynamics>` damping and friction of at least 0 (the simulation gives
+/// them to rapier as the joint's viscous damping and dry, Coulomb, friction). Other joint
+/// types are not supported. An error names the joint.
+fn actuated_joint(
+    j: &urdf_rs::Joint,
+    parent_link: usize,
+    child_link: usize,
+) -> Result<Option<Actuated>, String> {
+    match j.joint_type {
+        urdf_rs::JointType::Fixed => return Ok(None),
+        urdf_rs::JointType::Revolute => {}
+        ref other => {
+            return Err(format!(
+                "joint \"{}\": type {other:?} is not supported (revolute or fixed only)",
+                j.name
+            ));
+        }
+    }
+    let a = Vector3::from(j.axis.xyz.0);
+    let axis = Unit::try_new(a, 1e-9)
+        .filter(|_| a.iter().all(|v| v.is_finite()))
+        .ok_or_else(|| format!("joint \"{}\": axis is zero or not finite", j.name))?;
+    let lim = &j.limit;
+    let ok = [lim.lower, lim.upper, lim.velocity, lim.effort]
+        .iter()
+        .all(|v| v.is_finite())
+        && lim.lower < lim.upper
+        && lim.velocity > 0.0
+        && lim.effort > 0.0;
+    if !ok {
+        return Err(format!(
+            "joint \"{}\": needs finite limits with lower < upper, velocity > 0 and effort > 0",
+            j.name
+        ));
+    }
+    let dynamics = j.dynamics.as_ref();
+    let damping = dynamics.map_or(0.0, |d| d.damping);
+    let friction = dynamics.map_or(0.0, |d| d.friction);
+    for (what, value) in [("damping", damping), ("friction", friction)] {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(format!(
+                "joint \"{}\": <dynamics {what}> must be finite and >= 0 (got {value})",
+                j.name
+            ));
+        }
+    }
+    let info = JointInfo {
+        name: j.name.clone(),
+        lower: lim.lower,
+        upper: lim.upper,
+        velocity: lim.velocity,
+        effort: lim.effort,
+        damping,
+        friction,
+        parent_link,
+        child_link,
+    };
+    Ok(Some(Actuated { info, axis }))
+}
+
+/// A revolute joint and its unit axis (in the child link's frame).
+struct Actuated {
+    info: JointInfo,
+    axis: Unit<Vector3<f64>>,
+}
+
+/// Sets every link's rigid group (the union of links joined by fixed joints, named by its
+/// smallest link index) and returns the pairs of groups a moving joint joins, each as
+/// (smaller, larger).
+fn rigid_groups(links: &mut [LinkInfo], tree_joints: &[TreeJoint]) -> Vec<(usize, usize)> {
+    let mut group: Vec<usize> = (0..links.len()).collect();
+    fn find(g: &mut [usize], i: usize) -> usize {
+        let mut r = i;
+        while g[r] != r {
+            r = g[r];
+        }
+        g[i] = r;
+        r
+    }
+    for tj in tree_joints.iter().filter(|t| t.actuated.is_none()) {
+        let (a, b) = (find(&mut group, tj.parent), find(&mut group, tj.child));
+        group[a.max(b)] = a.min(b);
+    }
+    for (i, link) in links.iter_mut().enumerate() {
+        link.group = find(&mut group, i);
+    }
+    tree_joints
+        .iter()
+        .filter(|t| t.actuated.is_some())
+        .map(|tj| {
+            let (a, b) = (links[tj.parent].group, links[tj.child].group);
+            (a.min(b), a.max(b))
+        })
+        .collect()
+}
+
 impl Robot {
     /// A built-in model by name (`climbot5d`, `climbot6d`).
     pub fn builtin(name: &str) -> Result<Robot, RobotError> {
@@ -206,33 +333,11 @@ impl Robot {
             message: e.to_string(),
         })?;
         let link_index = |name: &str| urdf.links.iter().position(|l| l.name == name);
-        let mut links = Vec::with_capacity(urdf.links.len());
-        for l in &urdf.links {
-            let mut shapes = Vec::new();
-            let mut capsules = Vec::new();
-            check_inertial(&l.inertial)
-                .and_then(|()| l.visual.iter().try_for_each(check_visual))
-                .map_err(|m| model_err(format!("link \"{}\": {m}", l.name)))?;
-            for c in &l.collision {
-                let origin = check_origin(&c.origin)
-                    .map_err(|m| model_err(format!("link \"{}\": collision {m}", l.name)))?;
-                let shape = capsule::shape_from_urdf(&c.geometry).ok_or_else(|| {
-                    model_err(format!(
-                        "link \"{}\": collision geometry must be a box, cylinder or sphere with finite sizes from 0 to {} m",
-                        l.name,
-                        capsule::MAX_URDF_LENGTH_M
-                    ))
-                })?;
-                capsules.extend(capsule::bounding_capsules(&shape, &origin));
-                shapes.push((shape, origin));
-            }
-            links.push(LinkInfo {
-                name: l.name.clone(),
-                shapes,
-                capsules,
-                group: 0,
-            });
-        }
+        let mut links = urdf
+            .links
+            .iter()
+            .map(|l| link_info(l).map_err(model_err))
+            .collect::<Result<Vec<_>, _>>()?;
         let mut joints = Vec::new();
         let mut tree_joints = Vec::new();
         for j in &urdf.joints {
@@ -250,59 +355,11 @@ impl Robot {
             })?;
             let origin = check_origin(&j.origin)
                 .map_err(|m| model_err(format!("joint \"{}\": {m}", j.name)))?;
-            let actuated = match j.joint_type {
-                urdf_rs::JointType::Fixed => None,
-                urdf_rs::JointType::Revolute => {
-                    let a = Vector3::from(j.axis.xyz.0);
-                    let axis = Unit::try_new(a, 1e-9)
-                        .filter(|_| a.iter().all(|v| v.is_finite()))
-                        .ok_or_else(|| {
-                            model_err(format!("joint \"{}\": axis is zero or not finite", j.name))
-                        })?;
-                    let lim = &j.limit;
-                    let ok = [lim.lower, lim.upper, lim.velocity, lim.effort]
-                        .iter()
-                        .all(|v| v.is_finite())
-                        && lim.lower < lim.upper
-                        && lim.velocity > 0.0
-                        && lim.effort > 0.0;
-                    if !ok {
-                        return Err(model_err(format!(
-                            "joint \"{}\": needs finite limits with lower < upper, velocity > 0 and effort > 0",
-                            j.name
-                        )));
-                    }
-                    // The simulation gives them to rapier as the joint's viscous damping and
-                    // dry (Coulomb) friction.
-                    let dynamics = j.dynamics.as_ref();
-                    let damping = dynamics.map_or(0.0, |d| d.damping);
-                    let friction = dynamics.map_or(0.0, |d| d.friction);
-                    for (what, value) in [("damping", damping), ("friction", friction)] {
-                        if !(value.is_finite() && value >= 0.0) {
-                            return Err(model_err(format!(
-                                "joint \"{}\": <dynamics {what}> must be finite and >= 0 (got {value})",
-                                j.name
-                            )));
-                        }
-                    }
-                    joints.push(JointInfo {
-                        name: j.name.clone(),
-                        lower: lim.lower,
-                        upper: lim.upper,
-                        velocity: lim.velocity,
-                        effort: lim.effort,
-                        damping,
-                        friction,
-                        parent_link: parent,
-                        child_link: child,
-                    });
+            let actuated = match actuated_joint(j, parent, child).map_err(model_err)? {
+                None => None,
+                Some(Actuated { info, axis }) => {
+                    joints.push(info);
                     Some((joints.len() - 1, axis))
-                }
-                ref other => {
-                    return Err(model_err(format!(
-                        "joint \"{}\": type {other:?} is not supported (revolute or fixed only)",
-                        j.name
-                    )));
                 }
             };
             tree_joints.push(TreeJoint {
@@ -330,28 +387,7 @@ impl Robot {
                 "the links are not connected into one tree".into(),
             ));
         }
-        // Rigid groups: union over fixed joints.
-        let mut group: Vec<usize> = (0..links.len()).collect();
-        fn find(g: &mut [usize], i: usize) -> usize {
-            let mut r = i;
-            while g[r] != r {
-                r = g[r];
-            }
-            g[i] = r;
-            r
-        }
-        for tj in tree_joints.iter().filter(|t| t.actuated.is_none()) {
-            let (a, b) = (find(&mut group, tj.parent), find(&mut group, tj.child));
-            group[a.max(b)] = a.min(b);
-        }
-        let mut adjacent_groups = Vec::new();
-        for (i, link) in links.iter_mut().enumerate() {
-            link.group = find(&mut group, i);
-        }
-        for tj in tree_joints.iter().filter(|t| t.actuated.is_some()) {
-            let (a, b) = (links[tj.parent].group, links[tj.child].group);
-            adjacent_groups.push((a.min(b), a.max(b)));
-        }
+        let adjacent_groups = rigid_groups(&mut links, &tree_joints);
         let ik = ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2).map_err(|e| {
             // Name the joint the model refers to by index.
             let named = joints.iter().enumerate().fold(e, |m, (i, j)| {

@@ -431,13 +431,23 @@ pub fn verify_climb<'a>(
             break;
         }
     }
+    Ok(climb_report(legs.len(), steps, switches, run.time))
+}
+
+/// The verdict on a climb of `n_legs` legs from the legs and switches that ran.
+fn climb_report(
+    n_legs: usize,
+    steps: Vec<VerifyReport>,
+    switches: Vec<SwitchReport>,
+    sim_time_s: f64,
+) -> ClimbReport {
     let contacts = steps
         .iter()
         .chain(switches.iter().map(|s| &s.hold))
         .map(|r| r.contacts.len())
         .sum();
-    Ok(ClimbReport {
-        pass: steps.len() == legs.len()
+    ClimbReport {
+        pass: steps.len() == n_legs
             && steps.iter().all(|r| r.pass)
             && switches.iter().all(|s| s.pass),
         contacts,
@@ -447,8 +457,8 @@ pub fn verify_climb<'a>(
             .fold(0.0, f64::max),
         steps,
         switches,
-        sim_time_s: run.time,
-    })
+        sim_time_s,
+    }
 }
 
 /// `q` clamped into the joint limits.

@@ -56,36 +56,17 @@ impl Simulation {
         let model = robot.rerooted_urdf(base);
         let base_link = robot.grasp_link(base);
         let root_world = base_frame * model.zero[base_link].inverse();
-        let loaded = load_urdf(&model, &root_world);
         let mut pipeline = physics_world(cfg);
-        let handles = loaded.robot.insert_using_multibody_joints(
-            &mut pipeline.bodies,
-            &mut pipeline.colliders,
-            &mut pipeline.multibody_joints,
-            UrdfMultibodyOptions::empty(),
-        );
-        let RobotBodies {
-            bodies,
-            body_links,
-            mut owners,
-            colliders,
-            base_body,
-        } = insert_robot_bodies(
-            &mut pipeline,
-            &handles.links,
-            loaded.body_links,
-            robot,
-            base_link,
-        )?;
-        let joint_handles: Vec<_> = handles.joints.iter().map(|j| j.joint).collect();
-        let motors = motor_joints(
-            &pipeline,
-            robot,
-            &model,
-            &loaded.joint_sources,
-            &joint_handles,
-            cfg,
-        )?;
+        let (
+            RobotBodies {
+                bodies,
+                body_links,
+                mut owners,
+                colliders,
+                base_body,
+            },
+            motors,
+        ) = insert_robot(&mut pipeline, robot, &model, &root_world, base_link, cfg)?;
         let pole_colliders = insert_poles(&mut pipeline, poles, &mut owners);
         let links = reported_links(robot, &model, &bodies, &body_links)?;
         let swing_link = robot.grasp_link(base.other());
@@ -190,6 +171,42 @@ fn physics_world(cfg: &SimConfig) -> PhysicsWorld {
     ip.contact_recycling = false;
     ip.normalized_prediction_distance = cfg.prediction_distance as f32;
     pipeline
+}
+
+/// The robot from the re-rooted URDF: its bodies ([`insert_robot_bodies`]) and its joints
+/// as one multibody ([`motor_joints`]).
+fn insert_robot(
+    pipeline: &mut PhysicsWorld,
+    robot: &Robot,
+    model: &RerootedUrdf,
+    root_world: &Isometry3<f64>,
+    base_link: usize,
+    cfg: &SimConfig,
+) -> Result<(RobotBodies, Motors), SimError> {
+    let loaded = load_urdf(model, root_world);
+    let handles = loaded.robot.insert_using_multibody_joints(
+        &mut pipeline.bodies,
+        &mut pipeline.colliders,
+        &mut pipeline.multibody_joints,
+        UrdfMultibodyOptions::empty(),
+    );
+    let bodies = insert_robot_bodies(
+        pipeline,
+        &handles.links,
+        loaded.body_links,
+        robot,
+        base_link,
+    )?;
+    let joint_handles: Vec<_> = handles.joints.iter().map(|j| j.joint).collect();
+    let motors = motor_joints(
+        pipeline,
+        robot,
+        model,
+        &loaded.joint_sources,
+        &joint_handles,
+        cfg,
+    )?;
+    Ok((bodies, motors))
 }
 
 /// The robot as rapier3d-urdf reads it, before insertion.
