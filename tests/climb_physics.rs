@@ -1,4 +1,4 @@
-//! A whole climb as one physics run (issue #7): the plan hands over the same physical
+//! A whole climb as one physics run: the plan hands over the same physical
 //! configuration at every base switch, the one-run simulation keeps it (no teleporting), and
 //! both climbs plan and verify with zero contacts over 10 seeds.
 
@@ -8,7 +8,7 @@ use std::path::Path;
 use std::process::Command;
 
 use trussclimb::collision::{Checker, DEFAULT_MARGIN};
-use trussclimb::plan::file::PlanFile;
+use trussclimb::planfile::PlanFile;
 use trussclimb::robot::Robot;
 use trussclimb::sim::SimConfig;
 use trussclimb::sim::climb::{ClimbEvent, ClimbLeg, ClimbReport, PlannerVerdict, verify_climb};

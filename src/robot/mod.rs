@@ -13,6 +13,7 @@ use std::sync::OnceLock;
 use nalgebra::{Isometry3, Matrix3, Point3, Unit, Vector3};
 
 pub use ik::{IkSolutions, MAX_DOF};
+pub use tree::{LinkChain, RerootedUrdf};
 use tree::{RootedTree, TreeJoint};
 
 use crate::world::Gripper;
@@ -53,6 +54,10 @@ pub struct JointInfo {
     pub velocity: f64,
     /// N·m
     pub effort: f64,
+    /// Viscous damping of `<dynamics damping>`, N·m·s/rad (0 if absent).
+    pub damping: f64,
+    /// Dry (Coulomb) friction of `<dynamics friction>`, N·m (0 if absent).
+    pub friction: f64,
     pub parent_link: usize,
     pub child_link: usize,
 }
@@ -68,7 +73,7 @@ pub struct LinkInfo {
     pub group: usize,
 }
 
-/// Arm lengths read from the URDF at zero configuration (DESIGN.md, "Robots").
+/// Arm lengths read from the URDF at zero configuration (the paper's l1..l4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Dims {
     /// g1_grasp → t1 axis
@@ -171,6 +176,133 @@ fn check_visual(visual: &urdf_rs::Visual) -> Result<(), String> {
     check_origin(&visual.origin).map(|_| ())
 }
 
+/// A URDF link checked and with its collision shapes and their bounding capsules; an error
+/// names the link.
+fn link_info(l: &urdf_rs::Link) -> Result<LinkInfo, String> {
+    let mut shapes = Vec::new();
+    let mut capsules = Vec::new();
+    check_inertial(&l.inertial)
+        .and_then(|()| l.visual.iter().try_for_each(check_visual))
+        .map_err(|m| format!("link \"{}\": {m}", l.name))?;
+    for c in &l.collision {
+        let origin =
+            check_origin(&c.origin).map_err(|m| format!("link \"{}\": collision {m}", l.name))?;
+        let shape = capsule::shape_from_urdf(&c.geometry).ok_or_else(|| {
+            format!(
+                "link \"{}\": collision geometry must be a box, cylinder or sphere with finite sizes from 0 to {} m",
+                l.name,
+                capsule::MAX_URDF_LENGTH_M
+            )
+        })?;
+        capsules.extend(capsule::bounding_capsules(&shape, &origin));
+        shapes.push((shape, origin));
+    }
+    Ok(LinkInfo {
+        name: l.name.clone(),
+        shapes,
+        capsules,
+        group: 0,
+    })
+}
+
+/// A revolute joint as an actuated joint with its unit axis (`None` for a fixed joint),
+/// checked: a finite non-zero axis, finite limits with lower < upper, a positive velocity and
+/// effort, and a finite `<dynamics>` damping and friction of at least 0 (the simulation gives
+/// them to rapier as the joint's viscous damping and dry, Coulomb, friction). Other joint
+/// types are not supported. An error names the joint.
+fn actuated_joint(
+    j: &urdf_rs::Joint,
+    parent_link: usize,
+    child_link: usize,
+) -> Result<Option<Actuated>, String> {
+    match j.joint_type {
+        urdf_rs::JointType::Fixed => return Ok(None),
+        urdf_rs::JointType::Revolute => {}
+        ref other => {
+            return Err(format!(
+                "joint \"{}\": type {other:?} is not supported (revolute or fixed only)",
+                j.name
+            ));
+        }
+    }
+    let a = Vector3::from(j.axis.xyz.0);
+    let axis = Unit::try_new(a, 1e-9)
+        .filter(|_| a.iter().all(|v| v.is_finite()))
+        .ok_or_else(|| format!("joint \"{}\": axis is zero or not finite", j.name))?;
+    let lim = &j.limit;
+    let ok = [lim.lower, lim.upper, lim.velocity, lim.effort]
+        .iter()
+        .all(|v| v.is_finite())
+        && lim.lower < lim.upper
+        && lim.velocity > 0.0
+        && lim.effort > 0.0;
+    if !ok {
+        return Err(format!(
+            "joint \"{}\": needs finite limits with lower < upper, velocity > 0 and effort > 0",
+            j.name
+        ));
+    }
+    let dynamics = j.dynamics.as_ref();
+    let damping = dynamics.map_or(0.0, |d| d.damping);
+    let friction = dynamics.map_or(0.0, |d| d.friction);
+    for (what, value) in [("damping", damping), ("friction", friction)] {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(format!(
+                "joint \"{}\": <dynamics {what}> must be finite and >= 0 (got {value})",
+                j.name
+            ));
+        }
+    }
+    let info = JointInfo {
+        name: j.name.clone(),
+        lower: lim.lower,
+        upper: lim.upper,
+        velocity: lim.velocity,
+        effort: lim.effort,
+        damping,
+        friction,
+        parent_link,
+        child_link,
+    };
+    Ok(Some(Actuated { info, axis }))
+}
+
+/// A revolute joint and its unit axis (in the child link's frame).
+struct Actuated {
+    info: JointInfo,
+    axis: Unit<Vector3<f64>>,
+}
+
+/// Sets every link's rigid group (the union of links joined by fixed joints, named by its
+/// smallest link index) and returns the pairs of groups a moving joint joins, each as
+/// (smaller, larger).
+fn rigid_groups(links: &mut [LinkInfo], tree_joints: &[TreeJoint]) -> Vec<(usize, usize)> {
+    let mut group: Vec<usize> = (0..links.len()).collect();
+    fn find(g: &mut [usize], i: usize) -> usize {
+        let mut r = i;
+        while g[r] != r {
+            r = g[r];
+        }
+        g[i] = r;
+        r
+    }
+    for tj in tree_joints.iter().filter(|t| t.actuated.is_none()) {
+        let (a, b) = (find(&mut group, tj.parent), find(&mut group, tj.child));
+        group[a.max(b)] = a.min(b);
+    }
+    for (i, link) in links.iter_mut().enumerate() {
+        link.group = find(&mut group, i);
+    }
+    tree_joints
+        .iter()
+        .filter(|t| t.actuated.is_some())
+        .map(|tj| {
+            let (a, b) = (links[tj.parent].group, links[tj.child].group);
+            (a.min(b), a.max(b))
+        })
+        .collect()
+}
+
 impl Robot {
     /// A built-in model by name (`climbot5d`, `climbot6d`).
     pub fn builtin(name: &str) -> Result<Robot, RobotError> {
@@ -201,33 +333,11 @@ impl Robot {
             message: e.to_string(),
         })?;
         let link_index = |name: &str| urdf.links.iter().position(|l| l.name == name);
-        let mut links = Vec::with_capacity(urdf.links.len());
-        for l in &urdf.links {
-            let mut shapes = Vec::new();
-            let mut capsules = Vec::new();
-            check_inertial(&l.inertial)
-                .and_then(|()| l.visual.iter().try_for_each(check_visual))
-                .map_err(|m| model_err(format!("link \"{}\": {m}", l.name)))?;
-            for c in &l.collision {
-                let origin = check_origin(&c.origin)
-                    .map_err(|m| model_err(format!("link \"{}\": collision {m}", l.name)))?;
-                let shape = capsule::shape_from_urdf(&c.geometry).ok_or_else(|| {
-                    model_err(format!(
-                        "link \"{}\": collision geometry must be a box, cylinder or sphere with finite sizes from 0 to {} m",
-                        l.name,
-                        capsule::MAX_URDF_LENGTH_M
-                    ))
-                })?;
-                capsules.extend(capsule::bounding_capsules(&shape, &origin));
-                shapes.push((shape, origin));
-            }
-            links.push(LinkInfo {
-                name: l.name.clone(),
-                shapes,
-                capsules,
-                group: 0,
-            });
-        }
+        let mut links = urdf
+            .links
+            .iter()
+            .map(|l| link_info(l).map_err(model_err))
+            .collect::<Result<Vec<_>, _>>()?;
         let mut joints = Vec::new();
         let mut tree_joints = Vec::new();
         for j in &urdf.joints {
@@ -245,57 +355,11 @@ impl Robot {
             })?;
             let origin = check_origin(&j.origin)
                 .map_err(|m| model_err(format!("joint \"{}\": {m}", j.name)))?;
-            let actuated = match j.joint_type {
-                urdf_rs::JointType::Fixed => None,
-                urdf_rs::JointType::Revolute => {
-                    let a = Vector3::from(j.axis.xyz.0);
-                    let axis = Unit::try_new(a, 1e-9)
-                        .filter(|_| a.iter().all(|v| v.is_finite()))
-                        .ok_or_else(|| {
-                            model_err(format!("joint \"{}\": axis is zero or not finite", j.name))
-                        })?;
-                    let lim = &j.limit;
-                    let ok = [lim.lower, lim.upper, lim.velocity, lim.effort]
-                        .iter()
-                        .all(|v| v.is_finite())
-                        && lim.lower < lim.upper
-                        && lim.velocity > 0.0
-                        && lim.effort > 0.0;
-                    if !ok {
-                        return Err(model_err(format!(
-                            "joint \"{}\": needs finite limits with lower < upper, velocity > 0 and effort > 0",
-                            j.name
-                        )));
-                    }
-                    // The simulation gives them to rapier as the joint's viscous damping and
-                    // dry (Coulomb) friction.
-                    let dynamics = j.dynamics.as_ref();
-                    let damping = dynamics.map_or(0.0, |d| d.damping);
-                    let friction = dynamics.map_or(0.0, |d| d.friction);
-                    for (what, value) in [("damping", damping), ("friction", friction)] {
-                        if !(value.is_finite() && value >= 0.0) {
-                            return Err(model_err(format!(
-                                "joint \"{}\": <dynamics {what}> must be finite and >= 0 (got {value})",
-                                j.name
-                            )));
-                        }
-                    }
-                    joints.push(JointInfo {
-                        name: j.name.clone(),
-                        lower: lim.lower,
-                        upper: lim.upper,
-                        velocity: lim.velocity,
-                        effort: lim.effort,
-                        parent_link: parent,
-                        child_link: child,
-                    });
+            let actuated = match actuated_joint(j, parent, child).map_err(model_err)? {
+                None => None,
+                Some(Actuated { info, axis }) => {
+                    joints.push(info);
                     Some((joints.len() - 1, axis))
-                }
-                ref other => {
-                    return Err(model_err(format!(
-                        "joint \"{}\": type {other:?} is not supported (revolute or fixed only)",
-                        j.name
-                    )));
                 }
             };
             tree_joints.push(TreeJoint {
@@ -323,28 +387,7 @@ impl Robot {
                 "the links are not connected into one tree".into(),
             ));
         }
-        // Rigid groups: union over fixed joints.
-        let mut group: Vec<usize> = (0..links.len()).collect();
-        fn find(g: &mut [usize], i: usize) -> usize {
-            let mut r = i;
-            while g[r] != r {
-                r = g[r];
-            }
-            g[i] = r;
-            r
-        }
-        for tj in tree_joints.iter().filter(|t| t.actuated.is_none()) {
-            let (a, b) = (find(&mut group, tj.parent), find(&mut group, tj.child));
-            group[a.max(b)] = a.min(b);
-        }
-        let mut adjacent_groups = Vec::new();
-        for (i, link) in links.iter_mut().enumerate() {
-            link.group = find(&mut group, i);
-        }
-        for tj in tree_joints.iter().filter(|t| t.actuated.is_some()) {
-            let (a, b) = (links[tj.parent].group, links[tj.child].group);
-            adjacent_groups.push((a.min(b), a.max(b)));
-        }
+        let adjacent_groups = rigid_groups(&mut links, &tree_joints);
         let ik = ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2).map_err(|e| {
             // Name the joint the model refers to by index.
             let named = joints.iter().enumerate().fold(e, |m, (i, j)| {
@@ -468,14 +511,9 @@ impl Robot {
     }
 
     /// The URDF re-rooted at the base gripper's grasp link, for simulators that need the
-    /// base as the tree root (joint names and coordinates unchanged), and the offset of every
-    /// link's new frame: new frame = URDF frame · offset.
-    pub fn rerooted_urdf(&self, base: Gripper) -> (urdf_rs::Robot, Vec<Isometry3<f64>>) {
-        let tree = &self.trees[gi(base)];
-        (
-            tree::reroot_urdf(&self.urdf, tree),
-            tree.urdf_frame_offsets(self.links.len()),
-        )
+    /// base as the tree root (joint names and coordinates unchanged), with its link tree.
+    pub fn rerooted_urdf(&self, base: Gripper) -> RerootedUrdf {
+        RerootedUrdf::new(&self.urdf, &self.trees[gi(base)])
     }
 
     /// For each joint j, a bound R_j on how far any collision-capsule point beyond j (seen
