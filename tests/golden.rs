@@ -34,7 +34,12 @@ fn cases() -> Vec<Case> {
                 out.push(Case {
                     id: format!("{world}/{space}/seed{seed}"),
                     world,
-                    args: vec!["--space".into(), space.into(), "--seed".into(), seed.to_string()],
+                    args: vec![
+                        "--space".into(),
+                        space.into(),
+                        "--seed".into(),
+                        seed.to_string(),
+                    ],
                 });
             }
         }
@@ -42,7 +47,12 @@ fn cases() -> Vec<Case> {
             out.push(Case {
                 id: format!("{world}/C1/seed{seed}"),
                 world,
-                args: vec!["--climb".into(), "C1".into(), "--seed".into(), seed.to_string()],
+                args: vec![
+                    "--climb".into(),
+                    "C1".into(),
+                    "--seed".into(),
+                    seed.to_string(),
+                ],
             });
         }
     }
@@ -126,7 +136,13 @@ fn case_result(case: &Case, dir: &Path) -> Value {
     let plan: Value =
         serde_json::from_str(&std::fs::read_to_string(&plan_path).unwrap()).expect("plan JSON");
     let (code, stdout) = run(
-        &["verify", case.world, "--json", "--record", rec_path.to_str().unwrap()],
+        &[
+            "verify",
+            case.world,
+            "--json",
+            "--record",
+            rec_path.to_str().unwrap(),
+        ],
         &case.args,
     );
     let mut verdict: Value = serde_json::from_str(&stdout).expect("verify JSON");
@@ -174,7 +190,11 @@ fn every_shipped_plan_and_verdict_equals_the_golden_corpus() {
         serde_json::from_str(&std::fs::read_to_string(GOLDEN).expect("golden corpus"))
             .expect("golden JSON");
     let ids: Vec<&String> = now.keys().collect();
-    assert_eq!(ids, golden.keys().collect::<Vec<_>>(), "the case list changed");
+    assert_eq!(
+        ids,
+        golden.keys().collect::<Vec<_>>(),
+        "the case list changed"
+    );
     let differing: Vec<&String> = now
         .iter()
         .filter(|(id, v)| golden.get(*id) != Some(v))
@@ -190,5 +210,9 @@ fn every_shipped_plan_and_verdict_equals_the_golden_corpus() {
             }
         }
     }
-    assert!(differing.is_empty(), "{} cases differ: {differing:?}", differing.len());
+    assert!(
+        differing.is_empty(),
+        "{} cases differ: {differing:?}",
+        differing.len()
+    );
 }
