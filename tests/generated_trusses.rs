@@ -392,8 +392,8 @@ fn generated_trusses_plan_and_pass_physics() {
     let (verified, passed) = sweep_all("", 0, |name, robot, base, rng| {
         Some(world_text(name, robot, base, rng))
     });
-    // Measured at 30 worlds per robot and base: 118 of 120 planned (and passed), the other
-    // 2 hit the iteration or node limit in both spaces; climbs: 59 of 60.
+    // The steps that do not plan hit the iteration or node limit in both spaces; the
+    // threshold leaves room for a seed where more of them do.
     assert!(
         passed * 100 >= verified * 85,
         "only {passed} of {verified} feasible generated steps planned"
@@ -447,8 +447,7 @@ fn generated_climbs_plan_and_pass_physics() {
 }
 
 /// Climbs through lattice trusses (`lattice_climb_text`), as a user would chain footholds on
-/// a tower or a bridge. Measured at 715bdf4 with `GENERATED_TRUSSES=20`: 16 and 14 of 20
-/// (5D, 6D; seed 0) and 15 and 15 (seed 3) plan, every one passing physics.
+/// a tower or a bridge. Most of them plan, and every one planned passes physics.
 #[test]
 fn generated_lattice_climbs_plan_and_pass_physics() {
     climb_sweep("lattice-climb", 600, lattice_climb_text, 60);
@@ -710,8 +709,7 @@ fn lattice_climb_text(
 #[test]
 fn generated_lattice_trusses_plan_and_pass_physics() {
     let (verified, passed) = sweep_all("lattice-", 500, lattice_world_text);
-    // Measured at 715bdf4 with `GENERATED_TRUSSES=20`: 71 of 80 (seed 0) and 67 of 80 (seed
-    // 3) plan, every one passing physics; the others are mostly hemmed-in ends.
+    // Every step planned passes physics; the ones that do not plan are mostly hemmed-in ends.
     assert!(
         passed * 100 >= verified * 80,
         "only {passed} of {verified} feasible lattice steps planned"

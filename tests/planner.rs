@@ -389,9 +389,9 @@ fn simplification_never_lengthens_the_executed_swing_path() {
 }
 
 /// On paper-6d S1 both footholds have mirror wrist solutions exactly as near each other;
-/// the pair at the i2 limit (±π) cannot follow the straight task-space line and flipped the
-/// wrist twice (4.4–4.9 m of swing path on 4 of 5 seeds). The pair away from the limits is
-/// tried first: well under 2 m on every seed (0.85–1.15 m measured on seeds 1–5).
+/// the pair at the i2 limit (±π) cannot follow the straight task-space line and flips the
+/// wrist twice on the way. The pair away from the limits is tried first: well under 2 m of
+/// swing path on every seed.
 #[test]
 fn paper_6d_s1_does_not_flip_the_wrist() {
     let (w, r) = load("paper-6d");
@@ -407,8 +407,8 @@ fn paper_6d_s1_does_not_flip_the_wrist() {
 }
 
 /// A tree that swings the gripper around is searched again and the shorter path kept:
-/// `trussclimb plan climb-5d --step C1-2 --seed 1` (task space) swung the gripper 5.99 m
-/// where every other seed of that step stays under 1.1 m; now 0.92 m.
+/// `trussclimb plan climb-5d --step C1-2 --seed 1` (task space) has such a first tree, where
+/// every other seed of that step stays under 1.1 m.
 #[test]
 fn a_long_swing_is_searched_again() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_trussclimb"))

@@ -15,8 +15,8 @@
 //! Σ|Δq_j|R_j ≤ ‖Δq‖₂‖R‖₂ ≤ sweep, the same ≤ 10 mm of motion of any robot point between
 //! checks as our motion validator. Its limits: our time limit (after it every check fails,
 //! so the remaining iterations are cheap) and `RRT_MAX_TRY` iterations, set high enough
-//! that the time limit binds (at 20 000 it failed steps that it solves in 1–3 s). Its path is
-//! not smoothed; its time covers the IK of the footholds and the search.
+//! that the time limit binds, not the iteration count. Its path is not smoothed; its time
+//! covers the IK of the footholds and the search.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -26,9 +26,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rand::Rng;
 use serde_json::{Value, json};
 
-use super::plan::{requests, step_rng};
+use super::plan::requests;
 use super::{BenchSpace, Select, print_json};
 use trussclimb::collision::Checker;
+use trussclimb::plan::climb::step_rng;
 use trussclimb::plan::{PlanError, PlanOptions, SpaceKind, StepRequest, plan_step};
 use trussclimb::robot::{Robot, RobotKind, joint_distance_inf};
 use trussclimb::world::World;
@@ -246,7 +247,7 @@ fn theirs(
     }
 }
 
-/// The speed target of a single step, smoothing included (issue #6): median planning time
+/// The speed target of a single step, smoothing included: median planning time
 /// at most this, at a success rate of at least `TARGET_SUCCESS`.
 const TARGET_MEDIAN_S: f64 = 0.5e-3;
 const TARGET_SUCCESS: f64 = 0.995;

@@ -6,23 +6,15 @@ use std::time::Duration;
 
 use anyhow::{Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde_json::json;
 
 use super::{PlannerArgs, Select, load, print_json, write_atomic};
+use trussclimb::plan::climb;
 use trussclimb::plan::file::{FORMAT, PlanFile};
 use trussclimb::plan::step::OffsetCut;
-use trussclimb::plan::{PlanError, PlanOptions, SpaceKind, StepPlan, StepRequest, plan_step};
+use trussclimb::plan::{PlanError, PlanOptions, SpaceKind, StepPlan, StepRequest};
 use trussclimb::robot::Robot;
 use trussclimb::world::World;
-
-/// The RNG of step `k` of a run with `seed`: independent streams, reproducible bit for bit.
-pub fn step_rng(seed: u64, k: usize) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(k as u64);
-    rng
-}
 
 /// The steps to plan: `--climb` (a chained sequence, grippers alternating), `--step`, or
 /// every step of the world.
@@ -42,21 +34,7 @@ pub fn requests(world: &World, select: &Select) -> Result<Selection> {
             )
         };
         world.check_sequence(c).map_err(anyhow::Error::new)?;
-        let mut base = c.base_gripper;
-        let mut reqs = Vec::new();
-        for (k, s) in c.steps.iter().enumerate() {
-            reqs.push(StepRequest {
-                id: format!("{}/{}", c.id, k + 1),
-                base,
-                base_foothold: s.base,
-                from: s.from,
-                to: s.to,
-                start_q: None,
-                avoid_goal_q: Vec::new(),
-            });
-            // The gripper that arrived holds; the other one swings next.
-            base = base.other();
-        }
+        let reqs = climb::requests(c);
         return Ok(Selection {
             climb: Some(c.id.clone()),
             reqs,
@@ -104,13 +82,8 @@ pub fn gait(world: &World, r: &StepRequest) -> &'static str {
     trussclimb::plan::gait::classify(&f(r.base_foothold), &f(r.from), &f(r.to)).name()
 }
 
-/// Plans every request; in a climb each step starts where the previous one ended (the same
-/// joint vector: plan samples are in URDF joint order whichever gripper is the base). The
-/// first failure ends the run, except that a climb step with no path from where the step
-/// before it ended sends that step back to another IK branch of its target (with a warning),
-/// up to [`MAX_BACKTRACKS`] times; the error is then the one of the furthest step reached.
-/// On lattice climbs (`tests/generated_trusses.rs`) the previous step's branch choice was
-/// why 2 of 5 climbs that found no path failed: their failing step plans on its own.
+/// Plans every request of `sel` (`plan::climb::plan_steps`), a spinner on stderr while each
+/// step is planned and its warnings printed.
 pub fn plan_all(
     world: &World,
     robot: &Robot,
@@ -118,117 +91,32 @@ pub fn plan_all(
     opts: &PlanOptions,
     seed: u64,
 ) -> Result<Vec<StepPlan>, PlanError> {
-    let mut out: Vec<StepPlan> = Vec::new();
-    // Per step, the target configurations it must not end in again.
-    let mut avoid: Vec<Vec<Vec<f64>>> = vec![Vec::new(); sel.reqs.len()];
-    let mut furthest: Option<(usize, PlanError)> = None;
-    let mut backtracks = 0;
-    while out.len() < sel.reqs.len() {
-        let k = out.len();
-        let mut r = sel.reqs[k].clone();
-        if sel.climb.is_some() {
-            r.start_q = out
-                .last()
-                .and_then(|p| p.step.samples.last())
-                .map(|s| s.q.clone());
-        }
-        r.avoid_goal_q = avoid[k].clone();
-        match plan_step_in_either_space(world, robot, &r, opts, seed, k) {
-            Ok(p) => out.push(p),
-            Err(e) => {
-                if furthest.as_ref().is_none_or(|(f, _)| k >= *f) {
-                    furthest = Some((k, e.clone()));
-                }
-                let retry = matches!(
-                    e,
-                    PlanError::NoPath { .. } | PlanError::TargetBranchesRuledOut { .. }
-                );
-                let Some(previous) = out.last().filter(|_| retry && backtracks < MAX_BACKTRACKS)
-                else {
-                    return Err(furthest.map_or(e, |(_, f)| f));
-                };
-                eprintln!(
-                    "warning: step {}: no path from where step {} ends; planning {} again to \
-                     another IK branch of its target",
-                    r.id, previous.step.id, previous.step.id
-                );
-                if let Some(end) = previous.step.samples.last() {
-                    avoid[k - 1].push(end.q.clone());
-                }
-                avoid[k].clear();
-                out.pop();
-                backtracks += 1;
-            }
-        }
-    }
-    Ok(out)
+    let chained = sel.climb.is_some();
+    let mut progress = Progress(None);
+    climb::plan_steps(world, robot, &sel.reqs, chained, opts, seed, &mut progress)
 }
 
-/// Climb steps planned again after the step after them found no path (see [`plan_all`]).
-const MAX_BACKTRACKS: usize = 4;
+/// The command line's climb observer: the current step's spinner, and warnings on stderr.
+struct Progress(Option<Spinner>);
 
-/// One step in the requested space; a step that finds no path in task space is planned
-/// again in joint space (with a warning): the 5D task-space state carries the approach sign
-/// by continuity and cannot reach every configuration the joints can. Measured on generated
-/// trusses (`tests/generated_trusses.rs`, 30 per robot and base): joint space planned 5 of
-/// the 7 steps that task space could not. Warns where the retreat or approach was shortened
-/// or turned.
-fn plan_step_in_either_space(
-    world: &World,
-    robot: &Robot,
-    r: &StepRequest,
-    opts: &PlanOptions,
-    seed: u64,
-    k: usize,
-) -> Result<StepPlan, PlanError> {
-    let spinner = Spinner::new(&r.id, opts.space);
-    let p = match plan_step(robot, world, r, opts, &mut step_rng(seed, k)) {
-        Err(PlanError::NoPath { .. }) if opts.space == SpaceKind::Task => {
-            spinner.0.suspend(|| {
-                eprintln!(
-                    "warning: step {}: no path found in task space; planning in joint space",
-                    r.id
-                )
-            });
-            spinner
-                .0
-                .set_message(Spinner::message(&r.id, SpaceKind::Joint));
-            let joint = PlanOptions {
-                space: SpaceKind::Joint,
-                ..*opts
-            };
-            plan_step(robot, world, r, &joint, &mut step_rng(seed, k))?
-        }
-        p => p?,
-    };
-    let requested = opts.retreat_dx.hypot(opts.retreat_dz);
-    for (what, used, tilt, cut) in [
-        ("retreat", p.retreat_m, p.retreat_tilt_deg, p.retreat_cut),
-        (
-            "approach",
-            p.approach_m,
-            p.approach_tilt_deg,
-            p.approach_cut,
-        ),
-    ] {
-        if let Some(cut) = cut {
-            let turned = if tilt != 0.0 {
-                format!(", turned {tilt:+.0}° toward the pole's axis")
-            } else {
-                String::new()
-            };
-            spinner.0.suspend(|| {
-                eprintln!(
-                    "warning: step {}: the {:.0} mm straight {what} is {}; {:.0} mm used{turned}",
-                    r.id,
-                    requested * 1e3,
-                    cut.describe(robot),
-                    used * 1e3
-                )
-            });
+impl climb::Observer for Progress {
+    fn planning(&mut self, step: &str, space: SpaceKind) {
+        match &self.0 {
+            Some(s) => s.0.set_message(Spinner::message(step, space)),
+            None => self.0 = Some(Spinner::new(step, space)),
         }
     }
-    Ok(p)
+
+    fn done(&mut self) {
+        self.0 = None;
+    }
+
+    fn warn(&mut self, warning: climb::Warning) {
+        match &self.0 {
+            Some(s) => s.0.suspend(|| eprintln!("warning: {warning}")),
+            None => eprintln!("warning: {warning}"),
+        }
+    }
 }
 
 /// A spinner on stderr while a step is planned (drawn only on a terminal): a hard step can

@@ -179,8 +179,8 @@ pub struct Checker {
     ref_clear: Vec<f64>,
     /// Per link sphere: its poles with `ref_clear` below `REF_NEAR` in increasing
     /// `ref_clear`, so the pole loop of a check stops at the first whose bound clears the best
-    /// clearance so far, then the others in any order (sorting them all cost 6–12 % of a
-    /// joint-space plan: a random configuration moves the spheres far).
+    /// clearance so far, then the others in any order (sorting them all would cost more than
+    /// it saves: a random configuration moves the spheres far).
     ref_order: Vec<u16>,
     /// Per link sphere: how many poles the sorted head of `ref_order` holds.
     ref_near: Vec<u16>,

@@ -5,8 +5,7 @@
 //! more apart along a straight stretch of the chain: m1–m3 are 8 cm apart at least) cost the
 //! checker a row per check and the motion validator an entry per stride, for nothing. A pair
 //! whose proven clearance exceeds the checker's margin can never be in collision, so the
-//! checker leaves it out (callgrind, the bench's first 10 runs, median instructions per
-//! plan: −2 % paper-5d, −3 % paper-6d, task space). The pairs that bound the most strides,
+//! checker leaves it out. The pairs that bound the most strides,
 //! the first tube beyond a t-joint and the gripper before it (1 cm apart where plans go),
 //! can touch within the limits (−3.4 mm at one of 40 000 random configurations) and stay.
 //!
@@ -22,7 +21,7 @@
 //! `TOLERANCE_M` of the lowest clearance seen, a clearance ≤ 0 is seen (the pair can touch),
 //! or `MAX_BOXES` are spent; the lowest bound is the proven clearance either way. A pair
 //! that touches at one of `SCREEN_SAMPLES` random configurations is not searched. The whole
-//! robot takes 1.5 ms (Climbot-5D) and 12 ms (Climbot-6D), once per `Robot`.
+//! robot is proven once per `Robot`.
 
 use super::segment::segment_distance_squared;
 use crate::robot::capsule::Capsule;

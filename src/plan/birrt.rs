@@ -6,24 +6,18 @@
 //! new node, then swap the trees' roles every iteration.
 //!
 //! Line 4 of Algorithm 2 grows `T_a` by `Connect` too (Kuffner and LaValle's ConCon); this
-//! extends it by one step (ExtCon). Measured with callgrind over the bench's first 10 runs,
-//! median instructions per plan, ConCon against ExtCon: task space 15.1 M vs 8.9 M
-//! (paper-5d) and 17.2 M vs 14.8 M (paper-6d), joint space 5.1 M vs 3.4 M and 6.9 M vs
-//! 3.1 M. Greedy branches toward random samples are validated and then mostly unused.
+//! extends it by one step (ExtCon): greedy branches toward random samples are validated and
+//! then mostly unused, so ConCon costs more work per plan.
 //!
 //! In task space the trees' nodes are poses with their IK solutions, and the two trees can
 //! grow on different IK branches; the connection then lands on the other tree's node
 //! through a straight joint segment (`Motion::edge_onto`) instead of being trapped there.
-//! Measured over the bench's first 10 runs of paper-6d: −10 % instructions (median), and
-//! the 95th percentile time of 50 runs halved.
 //!
 //! Tree edges are proven lazily in task space (`BiRrtConfig::lazy_edges`): an extension is
-//! checked at its end and middle, where nearly every colliding one fails (over 20 plans per
-//! paper world, 543 of 552 failing extensions failed there), and the conservative advancement
-//! that proves the rest waits until a path keeps the edge: most tree edges are replaced by the
-//! shortcut and never need it (`simplify::shortcut` proves the ones it keeps, and a kept edge
-//! that collides sends the search back, eagerly). Over the bench's first 10 runs (callgrind,
-//! median instructions per plan): 4.57 M → 3.27 M (paper-5d), 6.21 M → 5.01 M (paper-6d).
+//! checked at its end and middle, where nearly every colliding one fails, and the
+//! conservative advancement that proves the rest waits until a path keeps the edge: most tree
+//! edges are replaced by the shortcut and never need it (`simplify::shortcut` proves the ones
+//! it keeps, and a kept edge that collides sends the search back, eagerly).
 
 use std::time::{Duration, Instant};
 
@@ -253,10 +247,7 @@ pub fn plan<R: Rng>(
     };
     // The straight edge between the roots first: where it is free no tree is grown, and the
     // path is the one the shortcut would have reduced any tree path to. Where it is not, it
-    // usually fails at its end or middle check (see `Motion::advance_along_polyline`).
-    // Measured over the bench's first 10 runs (callgrind, instructions per plan): the
-    // medians of task space unchanged, its means 10.1 M → 7.3 M (paper-5d) and 12.9 M →
-    // 10.8 M (paper-6d); joint space medians 3.1 M → 2.3 M and 3.0 M → 2.4 M.
+    // usually fails at its end or middle check, cheaply.
     if let Some(reached) = g.motion.edge_onto(&start, &goal, &mut g.scratch) {
         let mut joint_path = vec![start.q];
         joint_path.extend_from_slice(&g.scratch);

@@ -3,6 +3,7 @@
 //! a simplifier (`simplify`, `spline`), time parameterisation (`timing`), one step end to end
 //! (`step`) and the plan file (`file`).
 pub mod birrt;
+pub mod climb;
 pub mod file;
 pub mod gait;
 pub mod metric;

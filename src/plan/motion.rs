@@ -28,19 +28,13 @@ use crate::world::Gripper;
 pub struct MotionConfig {
     /// Max swing-gripper translation between interpolated task states (m); the paper's 40 mm.
     pub task_step: f64,
-    /// Max orientation change between interpolated task states (rad). 8° against 4°: over
-    /// the bench's first 10 runs per paper world, median instructions per task-space plan
-    /// 4.82 M both (5D), 7.15 M → 6.52 M (6D); on the 177 generated trusses × 2 seeds, the
-    /// same 0 failures, 7.5 % fewer checks, path median 1.996 → 1.993 m.
+    /// Max orientation change between interpolated task states (rad).
     pub angle_step: f64,
     /// Max joint motion between consecutive IK solutions along an edge (rad); more is
     /// bisected (4 levels) to tell fast continuous motion from a jump to another IK branch.
     /// The branches differ by far more (the shoulder and the 6D wrist by π), and the
     /// executed joint polyline is checked as it is, so this bounds only how closely it
-    /// follows the task-space line (a 10° chord bows about 2 mm at 0.5 m). 10° against the
-    /// 5° it was: over 10 plans per paper world, IK calls −46 % (most were bisections);
-    /// on the 177 generated trusses × 2 seeds, the same 0 failures and path medians,
-    /// 6 % fewer checks and 27 % less planning time.
+    /// follows the task-space line (a 10° chord bows about 2 mm at 0.5 m).
     pub max_joint_jump: f64,
     /// Max motion of any robot point between two collision checks (m).
     pub sweep: f64,
@@ -204,16 +198,13 @@ impl ClearanceCache {
     }
 }
 
-/// Clearances are computed up to this (m): beyond it the sphere bounds suffice. Over the
-/// bench's first 10 runs per paper world (callgrind, median instructions per task-space
-/// plan): 4.88 M / 7.23 M at 4 cm, 4.92 / 7.55 at 3 cm, 5.06 / 7.39 at 5 cm, 5.43 / 7.78 at
-/// 7 cm (5D / 6D); joint space 2.07 / 2.37 at 4 cm, 2.14 / 2.42 at 5 cm.
+/// Clearances are computed up to this (m): beyond it the sphere bounds suffice, and a
+/// stride is bounded by the motion budget anyway.
 const CLEARANCE_CAP: f64 = 0.04;
 
 /// Largest joint step (rad) between the FK points of `Motion::tip_arc_cumulative`: the
 /// chord of a 0.2 rad circular arc is within 0.17 % of the arc, and the 10° waypoint
-/// segments of a task-space edge take one point each (0.1 rad took two: over the bench's
-/// first 10 runs per paper world, −2 % instructions, path medians of 50 runs +0.003 m).
+/// segments of a task-space edge take one point each.
 const ARC_JOINT_STEP: f64 = 0.2;
 
 /// The points `a + (i/k)(b − a)`, `i = 1..=k` (exactly `b` last), into `out`.
@@ -434,11 +425,9 @@ impl<'a> Motion<'a> {
             return Some(self.state_from_q(&q[..dof]));
         }
         // The end first: its IK solution nearest the start, and its check. Most failing
-        // extensions end in collision (over 20 paper-6d plans, 303 of 530 tree edges
-        // failed, after 6.3 IK solutions and 1.1 checks on average), so the IK chain along
-        // the line is solved only to a free end. It ends on that same solution in all but 1
-        // of 927 edges measured; where it does not, the edge is the straight joint segment
-        // to it, as where the chain breaks.
+        // extensions end in collision, so the IK chain along the line is solved only to a
+        // free end. It nearly always ends on that same solution; where it does not, the edge
+        // is the straight joint segment to it, as where the chain breaks.
         if !self.line_gripper_free(from, to) {
             self.stats.edges_colliding += 1;
             return None;
@@ -552,11 +541,10 @@ impl<'a> Motion<'a> {
     /// Whether the swinging gripper alone clears every pole at each waypoint pose of the
     /// straight task-space edge `from → to` (`task_pieces` of them, the end first, then in
     /// halving order): a pose where it does not is a colliding waypoint of that edge,
-    /// found without its inverse kinematics. Every shortcut candidate that collided in the
-    /// bench's first 10 plans per paper world was stopped by the swinging gripper against a
-    /// pole (68 of 68, at the probe that failed), after the whole IK chain along its line
-    /// had been solved. Where the chain would have broken and fallen back to a joint
-    /// segment, the edge is now refused instead (a valid verdict: the line is blocked).
+    /// found without its inverse kinematics. A colliding shortcut candidate is nearly always
+    /// stopped by the swinging gripper against a pole, so this saves the IK chain along its
+    /// line. Where the chain would have broken and fallen back to a joint segment, the edge
+    /// is refused instead (a valid verdict: the line is blocked).
     fn line_gripper_free(&self, from: &State, to: &Target) -> bool {
         let k = self.task_pieces(from, to);
         let free_at = |i: usize| {
@@ -768,10 +756,8 @@ impl<'a> Motion<'a> {
         // clearance ≥ max(c_A − s, c_B − (L − s)) ≥ (c_A + c_B − L)/2. The next check is
         // placed optimistically at c_A + m + (c_A − m)/2 (as if B were half as far beyond
         // the margin as A), and where B turns out nearer an obstacle than that, at c_A + m,
-        // which is always enough (a free B has c_B ≥ m). Measured over the bench's first 10
-        // runs per paper world against c_A + m alone: 9 % fewer instructions per plan in
-        // joint space, 9 % (5D) and 13 % (6D) in task space; the bolder 2·c_A costs 3–10 %
-        // more (B is rarely as clear as A).
+        // which is always enough (a free B has c_B ≥ m). B is rarely as clear as A, so a
+        // bolder 2·c_A wastes more checks than it saves.
         let first = self.waypoints[0];
         self.failed_segment = 0;
         if !self.refill_end_clearances(&first, cap) {
@@ -924,14 +910,8 @@ impl<'a> Motion<'a> {
     }
 
     /// The configuration-dependent motion bounds at walk position `at`, just checked (its
-    /// link poses are the checker's), for the rest of its segment. Measured over the bench's
-    /// first 10 runs (callgrind, median instructions per plan) against the static rates
-    /// alone: task space 9.8 M → 7.7 M (paper-5d) and 16.0 M → 10.2 M (paper-6d), joint
-    /// space 2.4 M → 2.2 M and 2.8 M → 2.3 M; each entry's bound is computed only where its
-    /// static one would end a stride or fail a proof (2–5 % of that). Computing them at
-    /// every waypoint too (one forward kinematics each), or carrying them from A into the
-    /// next segments (with the joints' travel as a first-order term), checked less but cost
-    /// more than it saved.
+    /// link poses are the checker's), for the rest of its segment. Each entry's bound is
+    /// computed only where its static one would end a stride or fail a proof.
     fn measure_near(&mut self, at: (usize, f64)) {
         let q = self.point_on(at);
         let (a, b) = (self.waypoints[at.0], self.waypoints[at.0 + 1]);

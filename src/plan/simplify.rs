@@ -124,10 +124,7 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
         .windows(2)
         .map(|w| w[0].rot.angle_to(&w[1].rot))
         .sum();
-    // Sampled at the planning resolution, like every edge. Against twice as fine, over the
-    // bench's first 10 runs per paper world (callgrind, median instructions per plan):
-    // 5.12 M → 5.09 M (5D), 7.87 M → 7.47 M (6D); path medians of 30 bench runs 0.862 m
-    // both (5D), 0.903 m → 0.879 m (6D).
+    // Sampled at the planning resolution, like every edge.
     let n = (length / motion.cfg.task_step)
         .max(angle / motion.cfg.angle_step)
         .ceil()
@@ -189,9 +186,8 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
         // per piece. A pose on the curve that IK cannot reach at all (a piece that cannot
         // even fall back to a joint segment) ends the smoothing without a check: raised
         // weights pull the curve toward the polyline, whose edge there is then usually a
-        // joint-space fallback, unreachable along the line too. Over 10 seeds of every
-        // paper step, 23 of 80 splines met such a pose in their first round; 1 of them
-        // was then made valid, in its third round.
+        // joint-space fallback, unreachable along the line too; such a spline is rarely
+        // made valid by later rounds.
         for t in targets.iter().skip(validated.len()) {
             prev = motion.edge_waypoints(&prev, t, &mut buf)?;
             validated.push((buf.len(), prev));
@@ -211,9 +207,7 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
             None => return None,
             // The raised weights did not move the failure: it is not the curve's distance
             // from the polyline (typically the IK branch, where the polyline's edge was a
-            // joint-space fallback). Over 20 seeds of every paper step, 2 of 160 splines
-            // succeeded after such a round and 72 failed all rounds (measured while an
-            // unreachable pose was such a failure too).
+            // joint-space fallback), which another round rarely cures.
             Some(k) if last_failure == Some(k) => return None,
             Some(k) => {
                 last_failure = Some(k);

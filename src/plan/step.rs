@@ -392,9 +392,8 @@ const OFFSET_FRACTIONS: [f64; 4] = [1.0, 0.5, 0.25, 0.0];
 /// toward either end of the pole (about the gripper's y axis). A gripper leaves its pole
 /// along any direction in its x–z half-plane: z comes out of the jaw, x slides along the
 /// pole, and only y runs the fingers into it. A tree rooted at the foothold itself rarely
-/// grows (its random extensions run the jaw into the pole): on a `GENERATED_TRUSSES_SEED=7`
-/// sweep the 4 steps of 80 that found no path all had one tree stuck at 1–7 nodes, 3 of them
-/// behind blocked or shortened retreats.
+/// grows (its random extensions run the jaw into the pole), and a turned offset often leaves
+/// where the straight one is blocked.
 const OFFSET_TILTS_DEG: [f64; 5] = [0.0, 30.0, -30.0, 60.0, -60.0];
 
 /// Every IK branch at the two footholds (end 0: initial, end 1: target), whether it is
@@ -440,9 +439,8 @@ impl Offsets {
 /// two offset poses and `LONG_PATH_TURNS` half-turns of the arm at full reach (l234·π), up
 /// to `LONG_PATH_RETRIES` times, and the shortest is kept: where a tree swings the gripper
 /// around and no shortcut between its vertices is valid, another tree usually does not
-/// (climb-5d C1-2 seed 1, task space: 5.99 m → 0.92 m). The reach term keeps the retries to
-/// such outliers: with the ratio alone, ordinary flips and inchworm steps were retried and a
-/// joint-space plan cost 28 % more instructions (median of the bench's first 10 runs).
+/// (climb-5d C1-2 seed 1, task space). The reach term keeps the retries to such outliers:
+/// with the ratio alone, ordinary flips and inchworm steps would be searched again too.
 const LONG_PATH_RATIO: f64 = 3.0;
 const LONG_PATH_TURNS: f64 = 1.5;
 const LONG_PATH_RETRIES: usize = 2;
@@ -458,11 +456,8 @@ struct Smoothed {
 
 /// The shortcut's candidates in task space are probed at the 2^3 − 1 points that cut their
 /// sweep into eighths (`Motion::with_edge_probes`), not proven: the spline, proven itself,
-/// replaced the shortcut polyline in 36 (6D) and 23 (5D) of 50 plans per paper world (steps
-/// in turn, seeds 1–50), and where it did not, a probed edge the polyline kept collided in 1
-/// plan of 50 for either robot (the shortcut is then made again, proven). Callgrind over the
-/// same 50 runs, median (mean) instructions per plan: 4.84 M (5.03) → 4.16 M (4.46) for 6D,
-/// 3.48 M (3.74) → 3.37 M (3.45) for 5D; 15 probes cost more than they saved.
+/// usually replaces the shortcut polyline, and where it does not, a probed edge the polyline
+/// kept rarely collides (the shortcut is then made again, proven).
 const SHORTCUT_PROBES: u32 = 3;
 
 /// Smoothing: shortcut, then the B-spline, which replaces the shortcut polyline unless it
@@ -480,8 +475,7 @@ fn smooth_path(motion: &mut Motion<'_>, result: birrt::BiRrtResult) -> Option<Sm
         // A tree path (more than the two roots) means the Bi-RRT's first edge, the straight
         // one between the roots, failed: the shortcut's first candidate is that same edge
         // (the same IK chain, or the same joint segment where the chain ends on another
-        // branch). Over the bench's first 10 runs per paper world it failed every time, after
-        // 12–15 IK solutions.
+        // branch), so it is skipped.
         let sc = simplify::shortcut(
             motion,
             &result.vertices,
@@ -652,8 +646,7 @@ pub fn plan_step<R: Rng>(
 
     // Initial and goal configurations (eq. 4): the collision-free IK solutions at both ends.
     // Each end needs one found free before the search (else it is in collision); the others
-    // are checked when a branch pair first needs them (paper-6d: 12 checks a plan before,
-    // 3.5 % of its instructions, most for branches never tried).
+    // are checked when a branch pair first needs them (most branches are never tried).
     let mut offsets = Offsets {
         ends: [Vec::new(), Vec::new()],
         free: [Vec::new(), Vec::new()],
@@ -717,7 +710,7 @@ pub fn plan_step<R: Rng>(
         offsets.free[k] = vec![None; sols.len()];
         offsets.segments[k] = vec![None; sols.len()];
         if !(0..sols.len()).any(|i| offsets.is_free(&mut motion, k, i)) {
-            // What it hits is measured only for the error (a full clearance costs 8 % of a plan).
+            // What it hits is measured only for the error (a full clearance is costly).
             let last_hit = sols
                 .last()
                 .and_then(|q| motion.checker.clearance(robot, q).1);
@@ -733,10 +726,9 @@ pub fn plan_step<R: Rng>(
     // Try start/goal branch pairs, nearest in joint space first; among equally near pairs
     // (the wrist's mirror solutions are exactly as far apart) the one farthest from the
     // joint limits first: a branch at a limit (an i-joint at ±π) cannot follow the straight
-    // task-space line and flips its wrist on the way (measured on paper-6d S1: 4.4–4.9 m of
-    // swing-gripper path on 4 of 5 seeds, where the mirror branch gives 0.9 m). The straight
-    // retreat P → P′ and approach Q′ → Q of a branch are planned only when a pair first needs
-    // them (half of that work went to branches never used: 9 % of a joint-space plan).
+    // task-space line and flips its wrist on the way (on paper-6d S1 that swings the gripper
+    // several times as far as the mirror branch). The straight retreat P → P′ and approach
+    // Q′ → Q of a branch are planned only when a pair first needs them.
     let limit_margin = |q: &[f64; MAX_DOF]| robot.nearest_limit(&q[..dof]).1;
     let mut pairs: Vec<(usize, usize, f64, f64)> = Vec::new();
     for (i, s) in offsets.ends[0].iter().enumerate() {
@@ -765,9 +757,8 @@ pub fn plan_step<R: Rng>(
             continue;
         };
         let mut cfg = opts.rrt;
-        // Joint-space tree edges are proven as they are added: there, 27 of 50 plans per paper
-        // world (steps in turn, seeds 1–50) kept a lazily accepted edge that then collided,
-        // and each such plan searches again (task space: 1 of 50 for 5D, 5 for 6D).
+        // Joint-space tree edges are proven as they are added: there, a lazily accepted edge
+        // that a path keeps often collides, and each such plan searches again.
         cfg.lazy_edges &= motion.space.kind == SpaceKind::Task;
         // A limit past what an Instant can hold is no limit (`+` would panic).
         let deadline = t_start

@@ -266,10 +266,8 @@ impl Pair<'_> {
     /// admissible so is `(λy, λx)`, λ < 1). Usually its end is reached with `x = x_cap`, which
     /// [`Self::largest_prev_rate`] solves in closed form and a test just above confirms (to a
     /// relative 1e-7); else `y_cap` itself may be admissible with a smaller `x`; otherwise
-    /// [`Self::peak_controllable`] gives it, taken 1e-9 below. On
-    /// paper-6d S1 (seed 1) that is 32 of 202 segments, 27 of which took a bisection of
-    /// about 23 tests before. The bisection remains for a peak that rounding left
-    /// inadmissible (none on the paper and climb worlds' plans).
+    /// [`Self::peak_controllable`] gives it, taken 1e-9 below. The bisection remains for a
+    /// peak that rounding left inadmissible.
     fn largest_controllable(&self, x_cap: f64, y_cap: f64) -> f64 {
         const REL: f64 = 1e-7;
         let ok = |y: f64| self.largest_rate(y, x_cap).is_some();
