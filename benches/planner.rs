@@ -48,7 +48,7 @@ fn bench(c: &mut Criterion) {
             Space::new(&robot, SpaceKind::Task),
             opts.motion,
         );
-        let start = motion.state_from_q(&q0);
+        let start = motion.realizer.state_from_q(&q0);
         // A target 40 mm (the paper's step) up and back from the start, same orientation.
         let up = start.p + start.rot * Vector3::new(0.0, 0.0, 0.04);
         let near = Target::Pose {
@@ -71,8 +71,8 @@ fn bench(c: &mut Criterion) {
         });
         g.bench_function("state_check_ik_and_collision", |b| {
             b.iter(|| {
-                let s = motion.realize(black_box(&near), &start);
-                s.map(|s| motion.collision_free(&s.q[..robot.dof()]))
+                let s = motion.realizer.realize(black_box(&near), &start);
+                s.map(|s| motion.validity.free(&s.q[..robot.dof()]))
             })
         });
         let mut out = Vec::new();
@@ -88,7 +88,7 @@ fn bench(c: &mut Criterion) {
         let mut tree: Vec<State> = Vec::with_capacity(500);
         while tree.len() < 500 {
             let t = space.sample(&mut rng);
-            if let Some(s) = motion.realize(&t, &start) {
+            if let Some(s) = motion.realizer.realize(&t, &start) {
                 tree.push(s);
             }
         }

@@ -223,6 +223,21 @@ impl Grower<'_, '_> {
             Extend::Advanced(i)
         }
     }
+
+    /// Connect (RRT-Connect): extends `tb` toward `ta`'s node `ia` until it reaches it (its
+    /// node on `ia`, returned) or is trapped, within the node limit.
+    fn connect(&mut self, ta: &Tree, tb: &mut Tree, ia: usize) -> Option<usize> {
+        let target_state = ta.nodes[ia].state;
+        let target = self.motion.space.target_of(&target_state);
+        while ta.nodes.len() + tb.nodes.len() < self.cfg.max_nodes {
+            match self.extend(tb, &target, Some(&target_state)) {
+                Extend::Trapped => return None,
+                Extend::Advanced(_) => continue,
+                Extend::Reached(ib) => return Some(ib),
+            }
+        }
+        None
+    }
 }
 
 /// Grows trees from `start` and `goal` until they connect.
@@ -234,39 +249,23 @@ pub fn plan<R: Rng>(
     rng: &mut R,
 ) -> Result<BiRrtResult, (BiRrtFailure, BiRrtStats)> {
     let t0 = Instant::now();
-    let mut trees = [Tree::rooted(start), Tree::rooted(goal)];
-    // `a` is the index of the tree extended toward the sample this iteration.
-    let mut a = 0usize;
-    let mut stats = BiRrtStats::default();
-    let mut sampling = Duration::ZERO;
     let mut g = Grower {
         motion,
         cfg: *cfg,
         scratch: Vec::new(),
         nearest_time: Duration::ZERO,
     };
-    // The straight edge between the roots first: where it is free no tree is grown, and the
-    // path is the one the shortcut would have reduced any tree path to. Where it is not, it
-    // usually fails at its end or middle check, cheaply.
-    if let Some(reached) = g.motion.edge_onto(&start, &goal, &mut g.scratch) {
-        let mut joint_path = vec![start.q];
-        joint_path.extend_from_slice(&g.scratch);
-        stats.tree_nodes = 2;
-        stats.largest_trees = [1, 1];
-        return Ok(BiRrtResult {
-            vertex_path_index: vec![0, joint_path.len() - 1],
-            joint_path,
-            vertices: vec![start, reached],
-            stats,
-            tree_edges: [vec![[start.p, goal.p]], Vec::new()],
-        });
+    if let Some(result) = straight_edge(&mut g, start, goal) {
+        return Ok(result);
     }
+    let mut trees = [Tree::rooted(start), Tree::rooted(goal)];
+    // `a` is the index of the tree extended toward the sample this iteration.
+    let mut a = 0usize;
+    let mut stats = BiRrtStats::default();
+    let mut sampling = Duration::ZERO;
     loop {
-        let nodes = trees[0].nodes.len() + trees[1].nodes.len();
-        stats.tree_nodes = nodes as u64;
-        stats.largest_trees = trees.each_ref().map(|t| t.nodes.len() as u64);
-        stats.nearest_time_s = g.nearest_time.as_secs_f64();
-        stats.sampling_time_s = sampling.as_secs_f64();
+        record(&trees, g.nearest_time, sampling, &mut stats);
+        let nodes = stats.tree_nodes as usize;
         if nodes >= cfg.max_nodes {
             return Err((BiRrtFailure::NodeLimit, stats));
         }
@@ -284,70 +283,82 @@ pub fn plan<R: Rng>(
             g.motion.space.sample(rng)
         };
         sampling += ts.elapsed();
-        let (ta, tb) = if a == 0 {
-            let (x, y) = trees.split_at_mut(1);
-            (&mut x[0], &mut y[0])
-        } else {
-            let (x, y) = trees.split_at_mut(1);
-            (&mut y[0], &mut x[0])
-        };
-        let new_a = match g.extend(ta, &sample, None) {
-            Extend::Trapped => None,
-            Extend::Advanced(i) | Extend::Reached(i) => Some(i),
-        };
-        if let Some(ia) = new_a {
-            // Connect: extend T_b toward the new node until reached or trapped.
-            let target_state = ta.nodes[ia].state;
-            let target = g.motion.space.target_of(&target_state);
-            loop {
-                if ta.nodes.len() + tb.nodes.len() >= cfg.max_nodes {
-                    break;
-                }
-                match g.extend(tb, &target, Some(&target_state)) {
-                    Extend::Trapped => break,
-                    Extend::Advanced(_) => continue,
-                    Extend::Reached(ib) => {
-                        let (start_tree, goal_tree, is, ig) = if a == 0 {
-                            (&*ta, &*tb, ia, ib)
-                        } else {
-                            (&*tb, &*ta, ib, ia)
-                        };
-                        let (mut joint_path, mut vertex_path_index) = start_tree.path_to(is);
-                        let (mut back, back_index) = goal_tree.path_to(ig);
-                        back.reverse();
-                        let offset = joint_path.len() - 1;
-                        let last = back.len() - 1;
-                        vertex_path_index
-                            .extend(back_index.iter().rev().skip(1).map(|k| offset + last - k));
-                        joint_path.extend(back.into_iter().skip(1));
-                        let mut vertices = start_tree.states_to(is);
-                        let mut vb = goal_tree.states_to(ig);
-                        vb.reverse();
-                        vertices.extend(vb.into_iter().skip(1));
-                        stats.tree_nodes = (ta.nodes.len() + tb.nodes.len()) as u64;
-                        stats.largest_trees = [start_tree, goal_tree].map(|t| t.nodes.len() as u64);
-                        stats.nearest_time_s = g.nearest_time.as_secs_f64();
-                        stats.sampling_time_s = sampling.as_secs_f64();
-                        let edges_of = |t: &Tree| -> Vec<[nalgebra::Vector3<f64>; 2]> {
-                            t.nodes
-                                .iter()
-                                .skip(1)
-                                .map(|n| [t.nodes[n.parent as usize].state.p, n.state.p])
-                                .collect()
-                        };
-                        let tree_edges = [edges_of(start_tree), edges_of(goal_tree)];
-                        debug_assert_eq!(vertex_path_index.len(), vertices.len());
-                        return Ok(BiRrtResult {
-                            joint_path,
-                            vertex_path_index,
-                            vertices,
-                            stats,
-                            tree_edges,
-                        });
-                    }
-                }
-            }
+        let [t0_, t1_] = &mut trees;
+        let (ta, tb) = if a == 0 { (t0_, t1_) } else { (t1_, t0_) };
+        if let Extend::Advanced(ia) | Extend::Reached(ia) = g.extend(ta, &sample, None)
+            && let Some(ib) = g.connect(ta, tb, ia)
+        {
+            let (is, ig) = if a == 0 { (ia, ib) } else { (ib, ia) };
+            record(&trees, g.nearest_time, sampling, &mut stats);
+            return Ok(join(&trees[0], &trees[1], is, ig, stats));
         }
         a = 1 - a;
+    }
+}
+
+/// The straight edge between the roots, tried first: where it is free no tree is grown, and
+/// the path is the one the shortcut would have reduced any tree path to. Where it is not, it
+/// usually fails at its end or middle check, cheaply.
+fn straight_edge(g: &mut Grower<'_, '_>, start: State, goal: State) -> Option<BiRrtResult> {
+    let reached = g.motion.edge_onto(&start, &goal, &mut g.scratch)?;
+    let mut joint_path = vec![start.q];
+    joint_path.extend_from_slice(&g.scratch);
+    let stats = BiRrtStats {
+        tree_nodes: 2,
+        largest_trees: [1, 1],
+        ..BiRrtStats::default()
+    };
+    Some(BiRrtResult {
+        vertex_path_index: vec![0, joint_path.len() - 1],
+        joint_path,
+        vertices: vec![start, reached],
+        stats,
+        tree_edges: [vec![[start.p, goal.p]], Vec::new()],
+    })
+}
+
+/// The trees' sizes and the time split so far into `stats`.
+fn record(trees: &[Tree; 2], nearest: Duration, sampling: Duration, stats: &mut BiRrtStats) {
+    stats.tree_nodes = (trees[0].nodes.len() + trees[1].nodes.len()) as u64;
+    stats.largest_trees = trees.each_ref().map(|t| t.nodes.len() as u64);
+    stats.nearest_time_s = nearest.as_secs_f64();
+    stats.sampling_time_s = sampling.as_secs_f64();
+}
+
+/// The path from the start tree's root through its node `is`, joined to the goal tree's
+/// node `ig`, to the goal tree's root.
+fn join(
+    start_tree: &Tree,
+    goal_tree: &Tree,
+    is: usize,
+    ig: usize,
+    stats: BiRrtStats,
+) -> BiRrtResult {
+    let (mut joint_path, mut vertex_path_index) = start_tree.path_to(is);
+    let (mut back, back_index) = goal_tree.path_to(ig);
+    back.reverse();
+    let offset = joint_path.len() - 1;
+    let last = back.len() - 1;
+    vertex_path_index.extend(back_index.iter().rev().skip(1).map(|k| offset + last - k));
+    joint_path.extend(back.into_iter().skip(1));
+    let mut vertices = start_tree.states_to(is);
+    let mut vb = goal_tree.states_to(ig);
+    vb.reverse();
+    vertices.extend(vb.into_iter().skip(1));
+    let edges_of = |t: &Tree| -> Vec<[nalgebra::Vector3<f64>; 2]> {
+        t.nodes
+            .iter()
+            .skip(1)
+            .map(|n| [t.nodes[n.parent as usize].state.p, n.state.p])
+            .collect()
+    };
+    let tree_edges = [edges_of(start_tree), edges_of(goal_tree)];
+    debug_assert_eq!(vertex_path_index.len(), vertices.len());
+    BiRrtResult {
+        joint_path,
+        vertex_path_index,
+        vertices,
+        stats,
+        tree_edges,
     }
 }

@@ -6,7 +6,7 @@
 //! number of rounds the shortcut polyline itself is used.
 
 use super::motion::Motion;
-use super::space::{SpaceKind, State, Target};
+use super::space::{Space, SpaceKind, State, Target};
 use super::spline::RationalCubicBSpline;
 use crate::robot::{MAX_DOF, RobotKind};
 
@@ -15,7 +15,7 @@ const MAX_WEIGHT_ROUNDS: usize = 6;
 const WEIGHT_FACTOR: f64 = 8.0;
 
 /// A shortcut path: vertices, the executed joint polyline through them, and the swing
-/// gripper's arc along it (m, `Motion::tip_arc`, from the edges' arcs as they were measured).
+/// gripper's arc along it (m, `Realizer::tip_arc`, from the edges' arcs as they were measured).
 pub struct Shortcut {
     pub vertices: Vec<State>,
     pub joint_path: Vec<[f64; MAX_DOF]>,
@@ -30,7 +30,7 @@ pub struct Shortcut {
 /// found by `vertex_path_index`) is kept as it is, proven free first where the search left it
 /// unproven (`Motion::with_edge_probes`); `None` when such an edge collides. With `probes` > 0
 /// the candidates are only probed (`Motion::with_edge_probes`), not proven: the caller proves the
-/// polyline where it keeps it. `arc` is `motion.tip_arc_cumulative(joint_path)`.
+/// polyline where it keeps it. `arc` is `motion.realizer.tip_arc_cumulative(joint_path)`.
 /// `ends_refuted`: the straight edge from the first to the last vertex is known to fail, so it
 /// is not tried again.
 pub fn shortcut(
@@ -70,7 +70,7 @@ pub fn shortcut(
             if let Some(st) = reached
                 && same_q(&st.q, &vertices[j].q, motion.space.dof)
             {
-                let edge_arc = joint_arc.unwrap_or_else(|| motion.tip_arc(&buf));
+                let edge_arc = joint_arc.unwrap_or_else(|| motion.realizer.tip_arc(&buf));
                 if edge_arc <= budget {
                     found = Some((j, edge_arc));
                     break;
@@ -139,29 +139,7 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
     let mut last_failure = None;
     for _round in 0..MAX_WEIGHT_ROUNDS {
         std::mem::swap(&mut previous, &mut targets);
-        targets.clear();
-        for k in 1..=n {
-            let u = k as f64 / n as f64;
-            if k == n {
-                targets.push(motion.space.target_of(&goal));
-                break;
-            }
-            let p = spline.evaluate(u);
-            let (seg, s) = spline.segment_at(u);
-            let (a, b) = (
-                &sc.vertices[seg],
-                &sc.vertices[(seg + 1).min(sc.vertices.len() - 1)],
-            );
-            let orient = motion.space.interpolate(a, &motion.space.target_of(b), s);
-            let t = match orient {
-                Target::Pose { n, rot, .. } => match motion.space.robot_kind {
-                    RobotKind::Climbot6D => Target::Pose { p, n, rot },
-                    RobotKind::Climbot5D => Target::Pose { p, n, rot: None },
-                },
-                j => j,
-            };
-            targets.push(t);
-        }
+        spline_targets(&motion.space, &spline, sc, n, &mut targets);
         // Raised weights move the curve only near them (a B-spline's local support): the
         // pieces before the first changed target are the same edges from the same states as
         // in the last round, so their IK is kept, not repeated.
@@ -211,14 +189,50 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
             Some(k) if last_failure == Some(k) => return None,
             Some(k) => {
                 last_failure = Some(k);
-                let u = (k + 1) as f64 / n as f64;
-                let (seg, _) = spline.segment_at(u);
-                for v in seg.saturating_sub(1)..=(seg + 2).min(sc.vertices.len() - 1) {
-                    let w = spline.weight(v).unwrap_or(1.0) * WEIGHT_FACTOR;
-                    spline.set_weight(v, w).ok()?;
-                }
+                raise_weights(&mut spline, sc.vertices.len(), (k + 1) as f64 / n as f64)?;
             }
         }
     }
     None
+}
+
+/// The `n` targets along the spline, `u = k/n` for `k = 1..=n` (the last is the shortcut's
+/// goal itself), into `targets`: the curve's position, and the orientation interpolated
+/// between the two vertices of its segment (a 5D target leaves its frame to eq. 13).
+fn spline_targets(
+    space: &Space,
+    spline: &RationalCubicBSpline,
+    sc: &Shortcut,
+    n: usize,
+    targets: &mut Vec<Target>,
+) {
+    targets.clear();
+    let last = sc.vertices.len() - 1;
+    for k in 1..n {
+        let u = k as f64 / n as f64;
+        let p = spline.evaluate(u);
+        let (seg, s) = spline.segment_at(u);
+        let (a, b) = (&sc.vertices[seg], &sc.vertices[(seg + 1).min(last)]);
+        let orient = space.interpolate(a, &space.target_of(b), s);
+        let t = match orient {
+            Target::Pose { n, rot, .. } => match space.robot_kind {
+                RobotKind::Climbot6D => Target::Pose { p, n, rot },
+                RobotKind::Climbot5D => Target::Pose { p, n, rot: None },
+            },
+            j => j,
+        };
+        targets.push(t);
+    }
+    targets.push(space.target_of(&sc.vertices[last]));
+}
+
+/// Raises the weights of the vertices that shape the curve at parameter `u` by
+/// `WEIGHT_FACTOR`, pulling it toward the polyline there; `None` if a weight is refused.
+fn raise_weights(spline: &mut RationalCubicBSpline, vertices: usize, u: f64) -> Option<()> {
+    let (seg, _) = spline.segment_at(u);
+    for v in seg.saturating_sub(1)..=(seg + 2).min(vertices - 1) {
+        let w = spline.weight(v).unwrap_or(1.0) * WEIGHT_FACTOR;
+        spline.set_weight(v, w).ok()?;
+    }
+    Some(())
 }
