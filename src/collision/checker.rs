@@ -220,6 +220,205 @@ pub struct Checker {
     placed: Vec<bool>,
 }
 
+/// Every capsule of the robot's links, in link order.
+fn link_capsules(robot: &Robot) -> Vec<LinkCapsule> {
+    let mut capsules = Vec::new();
+    for (i, l) in robot.links.iter().enumerate() {
+        for c in &l.capsules {
+            capsules.push(LinkCapsule {
+                link: i,
+                group: l.group,
+                local: *c,
+                bound: (c.b - c.a).norm() / 2.0 + c.radius,
+            });
+        }
+    }
+    capsules
+}
+
+/// One bounding sphere per link with capsules, over its run of `capsules`.
+fn link_spheres(capsules: &[LinkCapsule]) -> Vec<LinkSphere> {
+    let mut link_spheres = Vec::new();
+    let mut k = 0;
+    while k < capsules.len() {
+        let link = capsules[k].link;
+        let end = k + capsules[k..].iter().take_while(|c| c.link == link).count();
+        let (centre, radius, segment_radius) =
+            bounding_sphere(capsules[k..end].iter().map(|c| &c.local));
+        link_spheres.push(LinkSphere {
+            centre,
+            radius,
+            segment_radius,
+            start: k,
+            end,
+            link,
+            skip_pole: usize::MAX,
+        });
+        k = end;
+    }
+    link_spheres
+}
+
+/// Every pair of capsules of non-adjacent groups (the exhaustive self-collision reference).
+fn self_capsule_pairs(robot: &Robot, capsules: &[LinkCapsule]) -> Vec<(u16, u16)> {
+    let mut self_pairs = Vec::new();
+    for i in 0..capsules.len() {
+        for j in i + 1..capsules.len() {
+            if !robot.groups_adjacent(capsules[i].group, capsules[j].group) {
+                self_pairs.push((i as u16, j as u16));
+            }
+        }
+    }
+    self_pairs
+}
+
+/// The pairs of link spheres whose links are checked for self-collision: non-adjacent, and
+/// not proven clear of the margin in every configuration within the limits (`structural`:
+/// such a pair is never in collision and, left out, no longer bounds the motion validator's
+/// strides).
+fn self_link_pairs(
+    robot: &Robot,
+    capsules: &[LinkCapsule],
+    link_spheres: &[LinkSphere],
+    margin: f64,
+) -> Vec<(u16, u16)> {
+    let mut self_link_pairs = Vec::new();
+    for a in 0..link_spheres.len() {
+        for b in a + 1..link_spheres.len() {
+            let (ga, gb) = (
+                capsules[link_spheres[a].start].group,
+                capsules[link_spheres[b].start].group,
+            );
+            let (la, lb) = (link_spheres[a].link, link_spheres[b].link);
+            if !robot.groups_adjacent(ga, gb)
+                && proven_self_clearance(robot, la, lb) <= margin + CULL_SLACK
+            {
+                self_link_pairs.push((a as u16, b as u16));
+            }
+        }
+    }
+    self_link_pairs
+}
+
+/// Motion bounds (`Checker::rates`): a link moves through the joints between the base and
+/// it; two links move relative to each other through the joints between them (the far
+/// one's radii).
+fn motion_rates(
+    robot: &Robot,
+    base: Gripper,
+    link_spheres: &[LinkSphere],
+    self_link_pairs: &[(u16, u16)],
+) -> Vec<[f64; MAX_DOF]> {
+    let per_link = robot.link_segment_rates(base);
+    let mut rates: Vec<[f64; MAX_DOF]> = link_spheres.iter().map(|s| per_link[s.link]).collect();
+    for &(a, b) in self_link_pairs {
+        let (ra, rb) = (rates[a as usize], rates[b as usize]);
+        // On a chain the far link's joint path contains the near one's.
+        let path_len = |r: &[f64; MAX_DOF]| r.iter().filter(|v| **v > 0.0).count();
+        let far_is_b = path_len(&rb) >= path_len(&ra);
+        let (near, far) = if far_is_b { (ra, rb) } else { (rb, ra) };
+        let mut row = [0.0; MAX_DOF];
+        for j in 0..MAX_DOF {
+            if near[j] == 0.0 {
+                row[j] = far[j];
+            }
+        }
+        rates.push(row);
+    }
+    rates
+}
+
+/// The swinging gripper's capsules in its grasp frame.
+struct SwingGripper {
+    caps: Vec<Capsule>,
+    /// Their extent beyond the grasp origin.
+    extent: f64,
+    /// Their bounding sphere (centre, radius).
+    sphere: (Point3<f64>, f64),
+}
+
+impl SwingGripper {
+    fn new(robot: &Robot, base: Gripper, capsules: &[LinkCapsule]) -> SwingGripper {
+        let swing = robot.grasp_link(base.other());
+        let swing_group = robot.links[swing].group;
+        let zero = vec![0.0; robot.dof()];
+        let poses = robot.link_poses(base.other(), &zero);
+        let caps: Vec<Capsule> = capsules
+            .iter()
+            .filter(|c| c.group == swing_group)
+            .map(|c| c.local.transformed(&poses[c.link]))
+            .collect();
+        let extent = caps
+            .iter()
+            .map(|w| w.a.coords.norm().max(w.b.coords.norm()) + w.radius)
+            .fold(0.0, f64::max);
+        let (centre, radius, _) = bounding_sphere(caps.iter());
+        SwingGripper {
+            caps,
+            extent,
+            sphere: (centre, radius),
+        }
+    }
+}
+
+/// The workspace filter (eq. 8–12): the poles in the base frame, clipped to the sphere about
+/// the shoulder of radius l234 plus the swing gripper's `extent`, the thickest pole's radius
+/// and the margin.
+fn filtered_poles(
+    robot: &Robot,
+    world: &World,
+    base_frame: &Isometry3<f64>,
+    extent: f64,
+    margin: f64,
+) -> Vec<PoleSegment> {
+    let inv = base_frame.inverse();
+    let centre = robot.reach_centre();
+    let max_pole_radius = world
+        .poles
+        .iter()
+        .map(|p| p.bounding_radius())
+        .fold(0.0, f64::max);
+    let filter_radius = robot.dims.l234() + extent + max_pole_radius + margin;
+    let mut poles = Vec::new();
+    for (k, pole) in world.poles.iter().enumerate() {
+        let p0 = inv * pole.p0;
+        let dir = inv.rotation * pole.dir;
+        if let Some((t1, t2)) =
+            clip_segment_to_sphere(&p0, &dir, pole.length, &centre, filter_radius)
+        {
+            poles.push(PoleSegment {
+                a: p0 + dir.into_inner() * t1,
+                b: p0 + dir.into_inner() * t2,
+                radius: pole.bounding_radius(),
+                pole: k,
+            });
+        }
+    }
+    poles
+}
+
+/// Per self link pair: its far link and the joints between the two, where one link's chain
+/// from the base contains the other's (`None`: they are on different branches).
+fn pair_chains(
+    chains: &[Vec<usize>],
+    self_link_pairs: &[(u16, u16)],
+) -> Vec<Option<(usize, Vec<usize>)>> {
+    self_link_pairs
+        .iter()
+        .map(|&(a, b)| {
+            let (a, b) = (a as usize, b as usize);
+            let (ca, cb) = (&chains[a], &chains[b]);
+            if cb.starts_with(ca) {
+                Some((b, cb[ca.len()..].to_vec()))
+            } else if ca.starts_with(cb) {
+                Some((a, ca[cb.len()..].to_vec()))
+            } else {
+                None
+            }
+        })
+        .collect()
+}
+
 impl Checker {
     /// Builds the model for a step whose base gripper holds `world.footholds[base_foothold]`.
     /// The workspace filter (eq. 8–12, sphere at (0, 0, l1) of radius l234 plus the robot's
@@ -233,119 +432,13 @@ impl Checker {
     ) -> Checker {
         let foothold = &world.footholds[base_foothold];
         let base_frame = foothold.frame;
-        let inv = base_frame.inverse();
-        let mut capsules = Vec::new();
-        for (i, l) in robot.links.iter().enumerate() {
-            for c in &l.capsules {
-                capsules.push(LinkCapsule {
-                    link: i,
-                    group: l.group,
-                    local: *c,
-                    bound: (c.b - c.a).norm() / 2.0 + c.radius,
-                });
-            }
-        }
-        let mut link_spheres = Vec::new();
-        let mut k = 0;
-        while k < capsules.len() {
-            let link = capsules[k].link;
-            let end = k + capsules[k..].iter().take_while(|c| c.link == link).count();
-            let (centre, radius, segment_radius) =
-                bounding_sphere(capsules[k..end].iter().map(|c| &c.local));
-            link_spheres.push(LinkSphere {
-                centre,
-                radius,
-                segment_radius,
-                start: k,
-                end,
-                link,
-                skip_pole: usize::MAX,
-            });
-            k = end;
-        }
-        let mut self_pairs = Vec::new();
-        for i in 0..capsules.len() {
-            for j in i + 1..capsules.len() {
-                if !robot.groups_adjacent(capsules[i].group, capsules[j].group) {
-                    self_pairs.push((i as u16, j as u16));
-                }
-            }
-        }
-        let mut self_link_pairs = Vec::new();
-        for a in 0..link_spheres.len() {
-            for b in a + 1..link_spheres.len() {
-                let (ga, gb) = (
-                    capsules[link_spheres[a].start].group,
-                    capsules[link_spheres[b].start].group,
-                );
-                // A pair proven clear of the margin in every configuration within the
-                // limits is never in collision (`structural`); left out, it no longer bounds
-                // the motion validator's strides.
-                let (la, lb) = (link_spheres[a].link, link_spheres[b].link);
-                if !robot.groups_adjacent(ga, gb)
-                    && proven_self_clearance(robot, la, lb) <= margin + CULL_SLACK
-                {
-                    self_link_pairs.push((a as u16, b as u16));
-                }
-            }
-        }
-        // Motion bounds: a link moves through the joints between the base and it; two links
-        // move relative to each other through the joints between them (the far one's radii).
-        let per_link = robot.link_segment_rates(base);
-        let mut rates: Vec<[f64; MAX_DOF]> =
-            link_spheres.iter().map(|s| per_link[s.link]).collect();
-        for &(a, b) in &self_link_pairs {
-            let (ra, rb) = (rates[a as usize], rates[b as usize]);
-            // On a chain the far link's joint path contains the near one's.
-            let path_len = |r: &[f64; MAX_DOF]| r.iter().filter(|v| **v > 0.0).count();
-            let far_is_b = path_len(&rb) >= path_len(&ra);
-            let (near, far) = if far_is_b { (ra, rb) } else { (rb, ra) };
-            let mut row = [0.0; MAX_DOF];
-            for j in 0..MAX_DOF {
-                if near[j] == 0.0 {
-                    row[j] = far[j];
-                }
-            }
-            rates.push(row);
-        }
-        // Extent of the swinging gripper's capsules beyond its grasp origin.
-        let swing = robot.grasp_link(base.other());
-        let swing_group = robot.links[swing].group;
-        let zero = vec![0.0; robot.dof()];
-        let poses = robot.link_poses(base.other(), &zero);
-        let swing_caps: Vec<Capsule> = capsules
-            .iter()
-            .filter(|c| c.group == swing_group)
-            .map(|c| c.local.transformed(&poses[c.link]))
-            .collect();
-        let extent = swing_caps
-            .iter()
-            .map(|w| w.a.coords.norm().max(w.b.coords.norm()) + w.radius)
-            .fold(0.0, f64::max);
-        let (centre, radius, _) = bounding_sphere(swing_caps.iter());
-        let swing_sphere = (centre, radius);
-        let centre = robot.reach_centre();
-        let max_pole_radius = world
-            .poles
-            .iter()
-            .map(|p| p.bounding_radius())
-            .fold(0.0, f64::max);
-        let filter_radius = robot.dims.l234() + extent + max_pole_radius + margin;
-        let mut poles = Vec::new();
-        for (k, pole) in world.poles.iter().enumerate() {
-            let p0 = inv * pole.p0;
-            let dir = inv.rotation * pole.dir;
-            if let Some((t1, t2)) =
-                clip_segment_to_sphere(&p0, &dir, pole.length, &centre, filter_radius)
-            {
-                poles.push(PoleSegment {
-                    a: p0 + dir.into_inner() * t1,
-                    b: p0 + dir.into_inner() * t2,
-                    radius: pole.bounding_radius(),
-                    pole: k,
-                });
-            }
-        }
+        let capsules = link_capsules(robot);
+        let mut link_spheres = link_spheres(&capsules);
+        let self_pairs = self_capsule_pairs(robot, &capsules);
+        let self_link_pairs = self_link_pairs(robot, &capsules, &link_spheres, margin);
+        let rates = motion_rates(robot, base, &link_spheres, &self_link_pairs);
+        let swing = SwingGripper::new(robot, base, &capsules);
+        let poles = filtered_poles(robot, world, &base_frame, swing.extent, margin);
         let base_group = robot.links[robot.grasp_link(base)].group;
         let held = poles.iter().position(|p| p.pole == foothold.pole);
         for s in &mut link_spheres {
@@ -359,22 +452,10 @@ impl Checker {
             .iter()
             .map(|s| link_chains[s.link].clone())
             .collect();
-        let pair_chains = self_link_pairs
-            .iter()
-            .map(|&(a, b)| {
-                let (a, b) = (a as usize, b as usize);
-                let (ca, cb) = (&chains[a], &chains[b]);
-                if cb.starts_with(ca) {
-                    Some((b, cb[ca.len()..].to_vec()))
-                } else if ca.starts_with(cb) {
-                    Some((a, ca[cb.len()..].to_vec()))
-                } else {
-                    None
-                }
-            })
-            .collect();
+        let pair_chains = pair_chains(&chains, &self_link_pairs);
         Checker {
-            swing_cap_spheres: swing_caps
+            swing_cap_spheres: swing
+                .caps
                 .iter()
                 .map(|c| {
                     (
@@ -383,8 +464,8 @@ impl Checker {
                     )
                 })
                 .collect(),
-            swing_caps,
-            swing_sphere,
+            swing_caps: swing.caps,
+            swing_sphere: swing.sphere,
             posed: None,
             pair_chains,
             chains,
@@ -559,109 +640,127 @@ impl Checker {
     /// the links' spheres stand in for exact distances when they already exceed the cap.
     pub fn clearances(&mut self, robot: &Robot, q: &[f64], cap: f64) -> Option<&[f64]> {
         self.place(robot, q);
-        let margin = self.margin;
         let n = self.link_spheres.len();
-        let n_poles = self.pole_data.len();
         for k in 0..n {
-            let s = self.link_spheres[k];
-            let c = self.centres[k];
-            let many = s.end - s.start > 1;
-            let row = &mut self.ref_clear[k * n_poles..(k + 1) * n_poles];
-            let mut moved = (c - self.ref_centres[k]).norm();
-            if moved.is_nan() || moved > REF_MOVE {
-                for (g, p) in row.iter_mut().zip(&self.pole_data) {
-                    *g = p.distance_squared(&c).sqrt() - s.radius - p.radius;
-                }
-                let order = &mut self.ref_order[k * n_poles..(k + 1) * n_poles];
-                let (mut near, mut far) = (0, n_poles);
-                for (i, g) in row.iter().enumerate() {
-                    if *g < REF_NEAR {
-                        order[near] = i as u16;
-                        near += 1;
-                    } else {
-                        far -= 1;
-                        order[far] = i as u16;
-                    }
-                }
-                order[..near]
-                    .sort_unstable_by(|a, b| row[*a as usize].total_cmp(&row[*b as usize]));
-                self.ref_near[k] = near as u16;
-                self.ref_centres[k] = c;
-                moved = 0.0;
-            }
-            let mut best = cap;
-            let near = self.ref_near[k] as usize;
-            for o in 0..n_poles {
-                if o == near && REF_NEAR - moved >= best + CULL_SLACK {
-                    break; // every pole after the sorted head is at least REF_NEAR away
-                }
-                let i = self.ref_order[k * n_poles + o] as usize;
-                if self.ref_clear[k * n_poles + i] - moved >= best + CULL_SLACK {
-                    if o < near {
-                        break; // and so do all the sorted poles after it, and the rest
-                    }
-                    continue;
-                }
-                let p = &self.pole_data[i];
-                if i == s.skip_pole
-                    || (moved > 0.0 && culled(p.distance_squared(&c), s.radius + p.radius, best))
-                {
-                    continue;
-                }
-                self.place_link(k);
-                let p = &self.pole_data[i];
-                for w in &self.world_caps[s.start..s.end] {
-                    if many && culled(p.distance_squared(&w.mid), w.bound + p.radius, best) {
-                        continue;
-                    }
-                    let d = segment_distance_squared(&w.a, &w.b, &p.a, &p.b).sqrt()
-                        - w.radius
-                        - p.radius;
-                    if d < best {
-                        best = d;
-                        if best < margin {
-                            return None;
-                        }
-                    }
-                }
-            }
-            self.clear[k] = best;
+            self.clear[k] = self.link_pole_clearance(k, cap)?;
         }
         for i in 0..self.self_link_pairs.len() {
-            let (a, b) = self.self_link_pairs[i];
-            let (a, b) = (a as usize, b as usize);
-            let (sa, sb) = (self.link_spheres[a], self.link_spheres[b]);
-            let (ca, cb) = (self.centres[a], self.centres[b]);
-            let lb = (ca - cb).norm() - sa.radius - sb.radius;
-            let mut best = cap;
-            if lb < cap {
-                self.place_link(a);
-                self.place_link(b);
-                let (many_a, many_b) = (sa.end - sa.start > 1, sb.end - sb.start > 1);
-                for x in &self.world_caps[sa.start..sa.end] {
-                    if many_a && culled((x.mid - cb).norm_squared(), x.bound + sb.radius, best) {
-                        continue;
-                    }
-                    for y in &self.world_caps[sb.start..sb.end] {
-                        if many_b && culled((x.mid - y.mid).norm_squared(), x.bound + y.bound, best)
-                        {
-                            continue;
-                        }
-                        let d = segment_distance_squared(&x.a, &x.b, &y.a, &y.b).sqrt()
-                            - x.radius
-                            - y.radius;
-                        if d < best {
-                            best = d;
-                            if best < margin {
-                                return None;
-                            }
-                        }
+            self.clear[n + i] = self.self_pair_clearance(i, cap)?;
+        }
+        Some(&self.clear)
+    }
+
+    /// Re-measures link sphere `k`'s reference clearances to every pole (`ref_clear`, and
+    /// `ref_order`'s sorted head of the near ones) at its current centre.
+    fn refresh_reference(&mut self, k: usize) {
+        let n_poles = self.pole_data.len();
+        let (s, c) = (self.link_spheres[k], self.centres[k]);
+        let row = &mut self.ref_clear[k * n_poles..(k + 1) * n_poles];
+        for (g, p) in row.iter_mut().zip(&self.pole_data) {
+            *g = p.distance_squared(&c).sqrt() - s.radius - p.radius;
+        }
+        let order = &mut self.ref_order[k * n_poles..(k + 1) * n_poles];
+        let (mut near, mut far) = (0, n_poles);
+        for (i, g) in row.iter().enumerate() {
+            if *g < REF_NEAR {
+                order[near] = i as u16;
+                near += 1;
+            } else {
+                far -= 1;
+                order[far] = i as u16;
+            }
+        }
+        order[..near].sort_unstable_by(|a, b| row[*a as usize].total_cmp(&row[*b as usize]));
+        self.ref_near[k] = near as u16;
+        self.ref_centres[k] = c;
+    }
+
+    /// Link sphere `k`'s clearance to the poles, capped at `cap`; `None` below the margin.
+    #[inline]
+    fn link_pole_clearance(&mut self, k: usize, cap: f64) -> Option<f64> {
+        let margin = self.margin;
+        let n_poles = self.pole_data.len();
+        let s = self.link_spheres[k];
+        let c = self.centres[k];
+        let many = s.end - s.start > 1;
+        let mut moved = (c - self.ref_centres[k]).norm();
+        if moved.is_nan() || moved > REF_MOVE {
+            self.refresh_reference(k);
+            moved = 0.0;
+        }
+        let mut best = cap;
+        let near = self.ref_near[k] as usize;
+        for o in 0..n_poles {
+            if o == near && REF_NEAR - moved >= best + CULL_SLACK {
+                break; // every pole after the sorted head is at least REF_NEAR away
+            }
+            let i = self.ref_order[k * n_poles + o] as usize;
+            if self.ref_clear[k * n_poles + i] - moved >= best + CULL_SLACK {
+                if o < near {
+                    break; // and so do all the sorted poles after it, and the rest
+                }
+                continue;
+            }
+            let p = &self.pole_data[i];
+            if i == s.skip_pole
+                || (moved > 0.0 && culled(p.distance_squared(&c), s.radius + p.radius, best))
+            {
+                continue;
+            }
+            self.place_link(k);
+            let p = &self.pole_data[i];
+            for w in &self.world_caps[s.start..s.end] {
+                if many && culled(p.distance_squared(&w.mid), w.bound + p.radius, best) {
+                    continue;
+                }
+                let d =
+                    segment_distance_squared(&w.a, &w.b, &p.a, &p.b).sqrt() - w.radius - p.radius;
+                if d < best {
+                    best = d;
+                    if best < margin {
+                        return None;
                     }
                 }
             }
-            self.clear[n + i] = best;
         }
-        Some(&self.clear)
+        Some(best)
+    }
+
+    /// Self link pair `i`'s clearance, capped at `cap`; `None` below the margin.
+    #[inline]
+    fn self_pair_clearance(&mut self, i: usize, cap: f64) -> Option<f64> {
+        let margin = self.margin;
+        let (a, b) = self.self_link_pairs[i];
+        let (a, b) = (a as usize, b as usize);
+        let (sa, sb) = (self.link_spheres[a], self.link_spheres[b]);
+        let (ca, cb) = (self.centres[a], self.centres[b]);
+        let lb = (ca - cb).norm() - sa.radius - sb.radius;
+        let mut best = cap;
+        if lb >= cap {
+            return Some(best);
+        }
+        self.place_link(a);
+        self.place_link(b);
+        let (many_a, many_b) = (sa.end - sa.start > 1, sb.end - sb.start > 1);
+        for x in &self.world_caps[sa.start..sa.end] {
+            if many_a && culled((x.mid - cb).norm_squared(), x.bound + sb.radius, best) {
+                continue;
+            }
+            for y in &self.world_caps[sb.start..sb.end] {
+                if many_b && culled((x.mid - y.mid).norm_squared(), x.bound + y.bound, best) {
+                    continue;
+                }
+                let d =
+                    segment_distance_squared(&x.a, &x.b, &y.a, &y.b).sqrt() - x.radius - y.radius;
+                if d < best {
+                    best = d;
+                    if best < margin {
+                        return None;
+                    }
+                }
+            }
+        }
+        Some(best)
     }
 
     /// Whether the swinging gripper alone, with its grasp frame at `grasp` (base frame), is

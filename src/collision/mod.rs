@@ -1,5 +1,9 @@
-//! The planner's collision model (paper, "Collision detection"): segment–segment distance,
-//! the workspace-sphere pole filter (eq. 12) and the state validity checker (Algorithm 1).
+//! The planner's collision model (paper, "Collision detection"), one query per module:
+//! segment–segment distance (`segment`), the workspace-sphere pole filter (eq. 12,
+//! `sphere_clip`), the checker of one step (Algorithm 1, `checker`), self pairs proven clear
+//! once per robot (`structural`), a checker that reuses the last clearances (`coherent`), the
+//! state validity checker with its counters and cache (`validity`), and conservative
+//! advancement along a joint polyline (`advance`).
 pub mod advance;
 pub mod checker;
 pub mod coherent;

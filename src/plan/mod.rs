@@ -1,7 +1,16 @@
-//! Planning (OMPL's decomposition): state spaces that sample, measure and interpolate
-//! (`space`, `sampling`, `metric`), a motion validator (`motion`), the Bi-RRT (`birrt`),
-//! a simplifier (`simplify`, `spline`), time parameterisation (`timing`), one step end to end
-//! (`step`) and the plan file (`file`).
+//! Planning, along OMPL's lines:
+//! - state spaces that sample, measure and interpolate: `space`, `sampling`, `metric`;
+//! - state realisation, task state ↔ configuration by IK and FK: `realize`;
+//! - the motion validator, edges at a resolution, IK-continuous and proven free by
+//!   conservative advancement (`collision::advance`): `motion`, with the segments it proved
+//!   kept in the proof cache: `proof`;
+//! - the planner, Bi-RRT (RRT-Connect): `birrt`;
+//! - path simplification, shortcut and rational B-spline: `simplify`, `spline`;
+//! - time parameterisation: `timing`;
+//! - one step end to end, a pipeline of named stages: `step`, with its retreat and approach
+//!   (`offset`) and the gait of a step (`gait`);
+//! - a climb, steps in a row with backtracking and the task→joint fallback: `climb`;
+//! - the plan file: `file`.
 pub mod birrt;
 pub mod climb;
 pub mod file;

@@ -147,8 +147,15 @@ pub fn time_parameterize(
             .ok_or(TimingError::Numerical(i))?;
     }
 
-    let mut next = segments.iter().zip(&x).peekable();
-    for i in 0..path.len() - 1 {
+    stamp(&mut times, &segments, &x);
+    Ok(times)
+}
+
+/// The time stamps of a path's waypoints from its moving segments' rates `1/Δt`: a repeated
+/// waypoint (not the start of a moving segment) takes its predecessor's stamp.
+fn stamp(times: &mut [f64], segments: &[(usize, &[f64])], rates: &[f64]) {
+    let mut next = segments.iter().zip(rates).peekable();
+    for i in 0..times.len() - 1 {
         let dt = match next.peek() {
             Some(((start, _), rate)) if *start == i => {
                 let dt = 1.0 / **rate;
@@ -159,7 +166,6 @@ pub fn time_parameterize(
         };
         times[i + 1] = times[i] + dt;
     }
-    Ok(times)
 }
 
 /// The acceleration constraint at the waypoint between a segment `Δq = e` (rate `y`) and the
