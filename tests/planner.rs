@@ -411,19 +411,13 @@ fn paper_6d_s1_does_not_flip_the_wrist() {
 /// every other seed of that step stays under 1.1 m.
 #[test]
 fn a_long_swing_is_searched_again() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trussclimb"))
-        .args([
-            "plan", "climb-5d", "--step", "C1-2", "--seed", "1", "--json",
-        ])
-        .output()
+    let (w, r) = load("climb-5d");
+    let req = requests(&w).into_iter().find(|q| q.id == "C1-2").unwrap();
+    let opts = PlanOptions::default();
+    let mut warnings = trussclimb::plan::climb::Warnings::default();
+    let plans = trussclimb::plan::climb::plan_steps(&w, &r, &[req], false, &opts, 1, &mut warnings)
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let length = doc["steps"][0]["stats"]["path_length_m"].as_f64().unwrap();
+    let length = plans[0].step.stats.path_length_m;
     assert!(length < 2.0, "{length} m");
 }
 

@@ -585,9 +585,6 @@ mod tests {
     use crate::plan::{SpaceKind, StepRequest};
     use crate::world::World;
 
-    /// The final safety net passes segments that a polyline check proved free without new
-    /// checks, and checks (and rejects) a segment nobody proved: here the straight joint
-    /// segment between free foothold configurations of S1, which runs through a pole.
     /// A joint-space motion validator for paper-5d S1 and a free IK solution at each end:
     /// the straight joint segment between them runs through a pole.
     fn s1_motion(robot: &Robot) -> (Motion<'_>, [f64; MAX_DOF], [f64; MAX_DOF]) {
@@ -638,6 +635,9 @@ mod tests {
         assert_eq!(calls, 1);
     }
 
+    /// The final safety net passes segments that a polyline check proved free without new
+    /// checks, and checks (and rejects) a segment nobody proved: here the straight joint
+    /// segment between free foothold configurations of S1, which runs through a pole.
     #[test]
     fn proven_path_check_skips_proven_segments_and_rejects_an_unchecked_colliding_one() {
         let robot = Robot::builtin("climbot5d").unwrap();
