@@ -1,9 +1,9 @@
-//! rapier's multibody dynamics (0.36.1 with the vendored patches, vendor/README.md) against
-//! an independent model built from the URDF's inertials and the robot module's forward
-//! kinematics: the joint-space inertia M(q) = Σ m Jvᵀ Jv + Jwᵀ I Jw (jacobians differentiated
-//! numerically), and the energy of a free swing under gravity (which also exercises the
-//! Coriolis terms). Both robots, both base grippers (g2: the re-rooted URDF). Last, that the
-//! URDF's joint friction reaches rapier.
+//! rapier's multibody dynamics (0.36.1 with the speed patches of vendor/patches/, described
+//! in vendor/README.md) against an independent model built from the URDF's inertials and the
+//! robot module's forward kinematics: the joint-space inertia M(q) = Σ m Jvᵀ Jv + Jwᵀ I Jw
+//! (jacobians differentiated numerically), and the energy of a free swing under gravity
+//! (which also exercises the Coriolis terms). Both robots, both base grippers (g2: the
+//! re-rooted URDF). Last, that the URDF's joint friction reaches rapier.
 
 use nalgebra::{DMatrix, Isometry3, Matrix3, Vector3};
 use rand::SeedableRng;
