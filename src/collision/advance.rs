@@ -114,6 +114,7 @@ impl Advancement {
     ) -> Walk<'w, 'a> {
         Walk {
             dof: v.dof,
+            entries: v.checker.rates().len(),
             v,
             path,
             sweep_radii: &self.sweep_radii,
@@ -128,6 +129,8 @@ struct Walk<'w, 'a> {
     path: &'w [[f64; MAX_DOF]],
     sweep_radii: &'w [f64; MAX_DOF],
     dof: usize,
+    /// How many entries the checker's clearances have (`Checker::rates().len()`).
+    entries: usize,
     s: &'w mut Scratch,
 }
 
@@ -388,7 +391,7 @@ impl Walk<'_, '_> {
 
     /// Entry `k`'s motion along the whole of segment `seg`.
     fn segment_motion(&self, seg: usize, k: usize) -> f64 {
-        self.s.seg_motion[seg * self.checker().rates().len() + k]
+        self.s.seg_motion[seg * self.entries + k]
     }
 
     /// Prepares the configuration-dependent motion bounds at walk position `at`, just checked
@@ -405,9 +408,7 @@ impl Walk<'_, '_> {
         let robot = self.v.robot;
         self.v.checker.prepare_motion(robot, &q[..dof], &dq[..dof]);
         self.s.near.clear();
-        self.s
-            .near
-            .resize(self.checker().rates().len(), (f64::NAN, f64::NAN));
+        self.s.near.resize(self.entries, (f64::NAN, f64::NAN));
     }
 
     /// Entry `k`'s configuration-dependent bound at the walk's last checked position.
