@@ -59,7 +59,7 @@ fn v3(p: &Vector3<f64>) -> String {
 
 /// A 1.6 m pole centred on the grasp frame's origin along its x axis (the foothold is at
 /// t = 0.8): a 60 mm cylinder, or a 60 mm square beam rolled so that the gripper grasps it
-/// face-on (roll = γ mod 90°, DESIGN.md).
+/// face-on (roll = γ mod 90°, docs/world-format.md).
 fn foothold_pole(out: &mut String, id: &str, frame: &Isometry3<f64>, square: bool) {
     let n = frame.rotation * Vector3::x();
     let p0 = frame.translation.vector - n * 0.8;

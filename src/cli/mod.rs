@@ -1,6 +1,6 @@
 //! Commands, their options and the shared loading/output helpers.
 //!
-//! Exit codes (DESIGN.md): 0 pass, 1 the check failed (contact, unsafe disagreement, no
+//! Exit codes (README.md): 0 pass, 1 the check failed (contact, unsafe disagreement, no
 //! plan found, an infeasible step end), 2 bad input or usage.
 
 mod bench;

@@ -24,7 +24,7 @@ use crate::world::{Gripper, World};
 /// Fresh Bi-RRT attempts per start/goal branch pair within the time limit.
 const MAX_RESTARTS: usize = 4;
 
-/// Everything that shapes a plan (all defaults are the paper's or DESIGN.md's).
+/// Everything that shapes a plan (defaults: the paper's values, docs/planner.md otherwise).
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct PlanOptions {
     pub space: SpaceKind,

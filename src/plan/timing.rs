@@ -1,6 +1,6 @@
 //! Time parameterisation of a joint path under per-joint velocity and acceleration limits
-//! (the paper's future work), and resampling to the plan file's resolution (DESIGN.md, "Plan
-//! file": at most 1° per joint and 10 mm of the tip between two samples).
+//! (the paper's future work), and resampling to the plan file's resolution (docs/plan-format.md,
+//! "Samples": at most 1° per joint and 10 mm of the tip between two samples).
 //!
 //! The discrete model, which is also how the limits are checked: waypoints `q_0 … q_N` at
 //! times `t_0 … t_N`; segment velocity `v_i = (q_{i+1} − q_i)/(t_{i+1} − t_i)`; acceleration at
