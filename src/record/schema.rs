@@ -50,7 +50,7 @@ pub const JOINT_STATES_SCHEMA: &str = r#"{
 /// JSON Schema of `/tracking_error`.
 pub const TRACKING_ERROR_SCHEMA: &str = r#"{
   "title": "trussclimb.TrackingError",
-  "description": "Planned minus actual: per joint (rad) and of the swinging gripper's grasp frame (position in m, world frame; orientation as a rotation angle in rad).",
+  "description": "Tracking error: per joint planned minus actual (rad); the swinging gripper's grasp frame, actual minus planned (position in m, world frame; orientation as a rotation angle in rad).",
   "type": "object",
   "properties": {
     "timestamp": { "title": "time", "type": "object", "properties": { "sec": { "type": "integer", "minimum": 0 }, "nsec": { "type": "integer", "minimum": 0, "maximum": 999999999 } }, "required": ["sec", "nsec"] },

@@ -117,8 +117,7 @@ pub fn classify(
     name: impl Fn(Owner) -> Other,
     time: f64,
 ) -> (Vec<Contact>, Vec<NearMiss>) {
-    // key (body, other owner) → (min distance, world point, force)
-    let mut best: HashMap<(usize, Owner), (f32, Point3<f64>, bool)> = HashMap::new();
+    let mut best: DeepestPoints = HashMap::new();
     for pair in narrow.contact_pairs() {
         let force = forced.iter().any(|&(a, b)| {
             (a, b) == (pair.collider1, pair.collider2) || (b, a) == (pair.collider1, pair.collider2)
@@ -171,6 +170,19 @@ pub fn classify(
             best.insert((body, other), (f32::INFINITY, Point3::origin(), true));
         }
     }
+    reports(best, name, time)
+}
+
+/// Per (body, other owner), the least distance of the pair's contact points, its world point,
+/// and whether the pair raised a contact-force event.
+type DeepestPoints = HashMap<(usize, Owner), (f32, Point3<f64>, bool)>;
+
+/// The contacts (distance ≤ 0 or a force event) and near misses of `best`, in key order.
+fn reports(
+    best: DeepestPoints,
+    name: impl Fn(Owner) -> Other,
+    time: f64,
+) -> (Vec<Contact>, Vec<NearMiss>) {
     let mut keys: Vec<_> = best.keys().copied().collect();
     keys.sort();
     let mut contacts = Vec::new();
