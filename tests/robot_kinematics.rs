@@ -1,5 +1,5 @@
-//! Kinematics of both robots against independent references: FK by the link tree vs the
-//! product of exponentials, IK round trips, re-rooting, eq. 13.
+//! Kinematics of both robots against independent references: FK by the link tree vs a walk
+//! of the URDF from its own root, IK round trips, re-rooting, eq. 13.
 
 use nalgebra::{Isometry3, Vector3};
 use rand::{Rng, SeedableRng};
@@ -21,6 +21,47 @@ fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
     let dp = (a.translation.vector - b.translation.vector).norm();
     let dr = a.rotation.angle_to(&b.rotation);
     (dp, dr)
+}
+
+/// Every link's frame in the URDF's own root frame at `q`, walking the file's joints as
+/// written (origin · R(axis, q)): forward kinematics that shares no code with the robot model.
+fn urdf_walk(robot: &Robot, q: &[f64]) -> std::collections::HashMap<String, Isometry3<f64>> {
+    use nalgebra::{Translation3, Unit, UnitQuaternion};
+    let iso = |p: &urdf_rs::Pose| {
+        let [x, y, z] = p.xyz.0;
+        let [r, pi, ya] = p.rpy.0;
+        Isometry3::from_parts(
+            Translation3::new(x, y, z),
+            UnitQuaternion::from_euler_angles(r, pi, ya),
+        )
+    };
+    let children: std::collections::HashSet<&str> = robot
+        .urdf
+        .joints
+        .iter()
+        .map(|j| j.child.link.as_str())
+        .collect();
+    let root = robot
+        .urdf
+        .links
+        .iter()
+        .find(|l| !children.contains(l.name.as_str()))
+        .unwrap();
+    let mut frames = std::collections::HashMap::from([(root.name.clone(), Isometry3::identity())]);
+    while frames.len() < robot.urdf.links.len() {
+        for j in &robot.urdf.joints {
+            let Some(parent) = frames.get(&j.parent.link).copied() else {
+                continue;
+            };
+            let mut local = iso(&j.origin);
+            if let Some(k) = robot.joints.iter().position(|x| x.name == j.name) {
+                let axis = Unit::new_normalize(Vector3::from(j.axis.xyz.0));
+                local *= UnitQuaternion::from_axis_angle(&axis, q[k]);
+            }
+            frames.insert(j.child.link.clone(), parent * local);
+        }
+    }
+    frames
 }
 
 fn angle_diff(a: f64, b: f64) -> f64 {
@@ -90,7 +131,7 @@ fn ik_round_trip_contains_every_sampled_configuration_for_both_bases() {
 }
 
 #[test]
-fn tree_fk_matches_product_of_exponentials_and_reroots_to_identity() {
+fn tree_fk_matches_a_walk_of_the_urdf_and_reroots_to_identity() {
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     for robot in robots() {
         let (g1, g2) = (robot.grasp_link(Gripper::G1), robot.grasp_link(Gripper::G2));
@@ -98,8 +139,14 @@ fn tree_fk_matches_product_of_exponentials_and_reroots_to_identity() {
             let q = random_q(&robot, &mut rng);
             let from_g1 = robot.link_poses(Gripper::G1, &q);
             let from_g2 = robot.link_poses(Gripper::G2, &q);
-            // Tree FK (g1 root) vs the IK model's product of exponentials.
-            let (dp, dr) = pose_error(&from_g1[g2], &robot.swing_pose(Gripper::G1, &q));
+            // Tree FK (g1 root) and the swing chain vs the URDF walked from its own root.
+            let walk = urdf_walk(&robot, &q);
+            let g1_to_g2 = walk["g1_grasp"].inverse() * walk["g2_grasp"];
+            for fk in [from_g1[g2], robot.swing_pose(Gripper::G1, &q)] {
+                let (dp, dr) = pose_error(&fk, &g1_to_g2);
+                assert!(dp < 1e-12 && dr < 1e-12);
+            }
+            let (dp, dr) = pose_error(&robot.swing_pose(Gripper::G2, &q), &g1_to_g2.inverse());
             assert!(dp < 1e-12 && dr < 1e-12);
             // T_g1→g2 · T_g2→g1 = I, from two independently rooted trees.
             let id = from_g1[g2] * from_g2[g1];

@@ -11,9 +11,9 @@
 
 use std::f64::consts::PI;
 
-use nalgebra::{Isometry3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Rotation3, Unit, Vector3};
 
-use super::tree::{Edge, RootedTree};
+use super::tree::{Edge, RootedTree, TreeChain};
 use super::{Dims, JointInfo, RobotKind};
 
 /// Most actuated joints of a supported robot.
@@ -73,8 +73,6 @@ impl IkSolutions {
 struct Screw {
     /// Actuated joint index (URDF order).
     joint: usize,
-    axis: Unit<Vector3<f64>>,
-    point: Point3<f64>,
     /// s_j: physical angle θ = s·q about the canonical axis (+z or +x).
     sign: f64,
 }
@@ -92,8 +90,8 @@ pub struct IkModel {
     pub dims: Dims,
     /// Chain order, base → tip.
     screws: Vec<Screw>,
-    /// Tip (swing grasp frame) at zero configuration.
-    tip0: Isometry3<f64>,
+    /// The tree's forward kinematics of the tip, which every solution must reproduce.
+    tip_chain: TreeChain,
     /// R0ᵀ, the inverse of the tip's rotation at zero.
     tip0_rot_inv: Rotation3<f64>,
     /// Unit vector from the tip to the wrist point, in the tip frame.
@@ -192,8 +190,6 @@ impl IkModel {
             }
             screws.push(Screw {
                 joint: *joint,
-                axis,
-                point: Point3::from(*p),
                 sign: c.signum(),
             });
         }
@@ -215,22 +211,11 @@ impl IkModel {
             kind,
             dims,
             screws,
-            tip0,
+            tip_chain: tree.chain(tip_link),
             tip0_rot_inv: tip0.rotation.to_rotation_matrix().inverse(),
             wrist_dir_tip,
             h,
         })
-    }
-
-    /// Swing grasp frame in the g1 grasp frame (product of exponentials).
-    pub fn tip_pose(&self, q: &[f64]) -> Isometry3<f64> {
-        let mut t = Isometry3::identity();
-        for s in &self.screws {
-            let r = UnitQuaternion::from_axis_angle(&s.axis, q[s.joint]);
-            let p = s.point.coords;
-            t *= Translation3::from(p) * r * Translation3::from(-p);
-        }
-        t * self.tip0
     }
 
     /// All solutions within limits that reproduce `target` (g1 base).
@@ -477,7 +462,7 @@ impl IkModel {
 
     /// Whether FK of `q` reproduces `target` within the acceptance tolerances.
     fn reproduces(&self, q: &[f64], target: &Isometry3<f64>) -> bool {
-        let got = self.tip_pose(q);
+        let got = self.tip_chain.pose(q);
         let dp = (got.translation.vector - target.translation.vector).norm();
         let (rg, rt) = (
             got.rotation.to_rotation_matrix(),

@@ -13,7 +13,7 @@ use std::sync::OnceLock;
 use nalgebra::{Isometry3, Matrix3, Point3, Unit, Vector3};
 
 pub use ik::{IkSolutions, MAX_DOF};
-pub use tree::{LinkChain, RerootedUrdf};
+pub use tree::{RerootedUrdf, TreeChain};
 use tree::{RootedTree, TreeJoint};
 
 use crate::world::Gripper;
@@ -105,6 +105,8 @@ pub struct Robot {
     grasp_links: [usize; 2],
     /// The tree rooted at g1_grasp and at g2_grasp.
     trees: [RootedTree; 2],
+    /// The swinging grasp link's chain in each tree.
+    swing_chains: [TreeChain; 2],
     /// Pairs of rigid groups joined directly by a joint (never checked against each other).
     adjacent_groups: Vec<(usize, usize)>,
     ik: ik::IkModel,
@@ -406,6 +408,7 @@ impl Robot {
             links,
             dims,
             grasp_links: [g1, g2],
+            swing_chains: [trees[0].chain(g2), trees[1].chain(g1)],
             trees,
             adjacent_groups,
             ik,
@@ -453,11 +456,12 @@ impl Robot {
 
     /// The swinging gripper's grasp frame in the base gripper's grasp frame.
     pub fn swing_pose(&self, base: Gripper, q: &[f64]) -> Isometry3<f64> {
-        let t = self.ik.tip_pose(q);
-        match base {
-            Gripper::G1 => t,
-            Gripper::G2 => t.inverse(),
-        }
+        self.swing_chains[gi(base)].pose(q)
+    }
+
+    /// The forward kinematics of the swinging gripper's grasp frame from `base`'s.
+    pub fn swing_chain(&self, base: Gripper) -> &TreeChain {
+        &self.swing_chains[gi(base)]
     }
 
     /// Every IK solution within joint limits for the swinging gripper's grasp frame at

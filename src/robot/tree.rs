@@ -27,6 +27,100 @@ pub enum Edge {
     },
 }
 
+impl Edge {
+    /// The child's frame in the parent's at joint values `q`.
+    fn local(&self, q: &[f64]) -> Isometry3<f64> {
+        match self {
+            Edge::Fixed(o) => *o,
+            Edge::FixedReversed(o) => o.inverse(),
+            Edge::Forward {
+                origin,
+                axis,
+                joint,
+            } => origin * UnitQuaternion::from_axis_angle(axis, q[*joint]),
+            Edge::Reversed {
+                origin_inv,
+                axis,
+                joint,
+            } => UnitQuaternion::from_axis_angle(axis, -q[*joint]) * origin_inv,
+        }
+    }
+}
+
+/// One link's forward kinematics in a [`RootedTree`]: the tree's edges from the root down to
+/// the link, with every fixed transform folded into its neighbours, as
+/// `Π_k (A_k · R(axis_k, s_k q_k)) · B` (s_k = −1 for a joint traversed backwards). Each
+/// factor is kept as A_k's translation and the rotation `cos(s q/2) r + sin(s q/2) p`, with r
+/// A_k's rotation and p = r (0, axis) (the product of r and the axis–angle quaternion,
+/// expanded once), so a pose costs one isometry product per joint.
+#[derive(Clone, Debug)]
+pub struct TreeChain {
+    joints: Vec<ChainJoint>,
+    /// B: the fixed transform after the last joint.
+    tail: Isometry3<f64>,
+}
+
+#[derive(Clone, Debug)]
+struct ChainJoint {
+    translation: Vector3<f64>,
+    rotation: Quaternion<f64>,
+    p: Quaternion<f64>,
+    joint: usize,
+    sign: f64,
+}
+
+impl TreeChain {
+    fn new(edges: &[&Edge]) -> TreeChain {
+        let mut joints = Vec::new();
+        let mut acc = Isometry3::identity();
+        let mut push = |a: Isometry3<f64>, axis: &Unit<Vector3<f64>>, joint: usize, sign: f64| {
+            let rotation = *a.rotation.quaternion();
+            joints.push(ChainJoint {
+                translation: a.translation.vector,
+                rotation,
+                p: rotation * Quaternion::from_imag(axis.into_inner()),
+                joint,
+                sign,
+            });
+        };
+        for edge in edges {
+            match edge {
+                Edge::Fixed(o) => acc *= o,
+                Edge::FixedReversed(o) => acc *= o.inverse(),
+                Edge::Forward {
+                    origin,
+                    axis,
+                    joint,
+                } => {
+                    push(acc * origin, axis, *joint, 1.0);
+                    acc = Isometry3::identity();
+                }
+                Edge::Reversed {
+                    origin_inv,
+                    axis,
+                    joint,
+                } => {
+                    push(acc, axis, *joint, -1.0);
+                    acc = *origin_inv;
+                }
+            }
+        }
+        TreeChain { joints, tail: acc }
+    }
+
+    /// The link's frame in the root link's frame at `q`.
+    pub fn pose(&self, q: &[f64]) -> Isometry3<f64> {
+        let frame = self.joints.iter().fold(Isometry3::identity(), |frame, j| {
+            let (sin, cos) = (j.sign * q[j.joint] / 2.0).sin_cos();
+            Isometry3::from_parts(
+                (frame.translation.vector + frame.rotation * j.translation).into(),
+                frame.rotation * UnitQuaternion::new_unchecked(j.rotation * cos + j.p * sin),
+            )
+        });
+        frame * self.tail
+    }
+}
+
 /// The URDF link tree seen from one root link.
 #[derive(Clone, Debug)]
 pub struct RootedTree {
@@ -91,22 +185,20 @@ impl RootedTree {
     pub fn poses_into(&self, q: &[f64], out: &mut [Isometry3<f64>]) {
         out[self.root] = Isometry3::identity();
         for (link, parent, edge, _) in &self.order {
-            let local = match edge {
-                Edge::Fixed(o) => *o,
-                Edge::FixedReversed(o) => o.inverse(),
-                Edge::Forward {
-                    origin,
-                    axis,
-                    joint,
-                } => origin * UnitQuaternion::from_axis_angle(axis, q[*joint]),
-                Edge::Reversed {
-                    origin_inv,
-                    axis,
-                    joint,
-                } => UnitQuaternion::from_axis_angle(axis, -q[*joint]) * origin_inv,
-            };
-            out[*link] = out[*parent] * local;
+            out[*link] = out[*parent] * edge.local(q);
         }
+    }
+
+    /// The edges from the root down to `link`: the forward kinematics of that one link.
+    pub fn chain(&self, link: usize) -> TreeChain {
+        let mut edges = Vec::new();
+        let mut at = link;
+        while let Some((_, parent, edge, _)) = self.order.iter().find(|o| o.0 == at) {
+            edges.push(edge);
+            at = *parent;
+        }
+        edges.reverse();
+        TreeChain::new(&edges)
     }
 
     /// The offset `O_L` of every link frame in the re-rooted URDF: new frame = URDF frame · O_L.
@@ -192,7 +284,6 @@ pub struct RerootedUrdf {
     /// Per link: its re-rooted frame in the root link's frame at q = 0, the product of the
     /// re-rooted joint origins from the root down.
     pub zero: Vec<Isometry3<f64>>,
-    tree: RootedTree,
 }
 
 impl RerootedUrdf {
@@ -219,85 +310,13 @@ impl RerootedUrdf {
             offsets: tree.urdf_frame_offsets(n),
             parent,
             zero,
-            tree: tree.clone(),
         }
-    }
-
-    /// The kinematic chain from the root to `link`, over the re-rooted joints.
-    pub fn chain(&self, link: usize) -> LinkChain {
-        let mut joints = Vec::new();
-        let mut at = link;
-        while let Some((parent, j)) = self.parent[at] {
-            let origin = isometry_from_urdf(&self.urdf.joints[j].origin);
-            let rotation = *origin.rotation.quaternion();
-            // The re-rooted file negates a reversed joint's axis.
-            let turned_by = self
-                .tree
-                .order
-                .iter()
-                .find(|o| o.0 == at)
-                .and_then(|o| match &o.2 {
-                    Edge::Forward { axis, joint, .. } => Some((*joint, axis.into_inner())),
-                    Edge::Reversed { axis, joint, .. } => Some((*joint, -axis.into_inner())),
-                    Edge::Fixed(_) | Edge::FixedReversed(_) => None,
-                });
-            joints.push(ChainJoint {
-                translation: origin.translation.vector,
-                rotation,
-                turned_by: turned_by
-                    .map(|(index, axis)| (index, rotation * Quaternion::from_imag(axis))),
-            });
-            at = parent;
-        }
-        joints.reverse();
-        LinkChain { joints }
-    }
-}
-
-/// Forward kinematics of one link of a [`RerootedUrdf`] from its root: `origin · R(axis, q)`
-/// per joint on the path (fixed joints: `origin`), q in URDF joint order. It evaluates the
-/// re-rooted joint origins (what a simulator loads) rather than [`RootedTree`]'s, and costs a
-/// fraction of a multibody's forward kinematics.
-#[derive(Clone, Debug)]
-pub struct LinkChain {
-    /// Root to link, one per joint.
-    joints: Vec<ChainJoint>,
-}
-
-/// A joint of a [`LinkChain`]: `origin · R(axis, q)` as its origin's translation and the
-/// rotation `cos(q/2) r + sin(q/2) p`, with r the origin's rotation and p = r (0, axis) (the
-/// product of r and the axis–angle quaternion, expanded once).
-#[derive(Clone, Debug)]
-struct ChainJoint {
-    translation: Vector3<f64>,
-    rotation: Quaternion<f64>,
-    /// A moving joint's index in URDF joint order, and its p.
-    turned_by: Option<(usize, Quaternion<f64>)>,
-}
-
-impl LinkChain {
-    /// The link's frame in the root link's frame at `q`.
-    pub fn pose(&self, q: &[f64]) -> Isometry3<f64> {
-        self.joints
-            .iter()
-            .fold(Isometry3::identity(), |frame, joint| {
-                let rotation = match joint.turned_by {
-                    Some((j, p)) => {
-                        let (sin, cos) = (q[j] / 2.0).sin_cos();
-                        joint.rotation * cos + p * sin
-                    }
-                    None => joint.rotation,
-                };
-                Isometry3::from_parts(
-                    (frame.translation.vector + frame.rotation * joint.translation).into(),
-                    frame.rotation * UnitQuaternion::new_unchecked(rotation),
-                )
-            })
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::*;
     use crate::robot::Robot;
     use crate::world::Gripper;
 
@@ -314,12 +333,24 @@ mod tests {
             let rel = model.zero[tip];
             assert!((rel.translation.vector - nalgebra::Vector3::new(0.0, 0.0, 1.1)).norm() < 1e-9);
             assert!((rel.rotation.angle() - std::f64::consts::PI).abs() < 1e-5);
-            // The chain of the re-rooted file agrees with the planner's forward kinematics.
+            // The re-rooted file, evaluated joint by joint as a simulator does (origin ·
+            // R(axis, q), axes as written in the file), agrees with the tree's kinematics.
             let q = [0.3, -0.7, 1.1, 0.4, -0.2];
-            let chain = model.chain(tip).pose(&q) * model.offsets[tip].inverse();
-            let fk = robot.link_poses(base, &q)[tip];
-            assert!((chain.translation.vector - fk.translation.vector).norm() < 1e-12);
-            assert!(chain.rotation.angle_to(&fk.rotation) < 1e-12);
+            let (mut rerooted, mut at) = (Isometry3::identity(), tip);
+            while let Some((parent, j)) = model.parent[at] {
+                let joint = &model.urdf.joints[j];
+                let mut local = isometry_from_urdf(&joint.origin);
+                if let Some(k) = robot.joints.iter().position(|x| x.name == joint.name) {
+                    let axis = Unit::new_normalize(Vector3::from(joint.axis.xyz.0));
+                    local *= UnitQuaternion::from_axis_angle(&axis, q[k]);
+                }
+                (rerooted, at) = (local * rerooted, parent);
+            }
+            let rerooted = rerooted * model.offsets[tip].inverse();
+            for fk in [robot.link_poses(base, &q)[tip], robot.swing_pose(base, &q)] {
+                assert!((rerooted.translation.vector - fk.translation.vector).norm() < 1e-12);
+                assert!(rerooted.rotation.angle_to(&fk.rotation) < 1e-12);
+            }
         }
         let g = |n: &str| robot.links[link(n)].group;
         assert_eq!(g("g1"), g("g1_grasp"));

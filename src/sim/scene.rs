@@ -8,7 +8,7 @@ use super::clearance::{ClearanceModel, RunClearance};
 use super::contacts::{Contact, EventLog, NearMiss, Other, Owner, classify};
 use super::convert::to_isometry;
 use super::{SimConfig, SimError};
-use crate::robot::LinkChain;
+use crate::robot::TreeChain;
 use nalgebra::Isometry3;
 use rapier3d::prelude::*;
 use std::collections::HashMap;
@@ -50,10 +50,10 @@ pub struct Simulation {
     links: Vec<(usize, Isometry3<f64>)>,
     link_names: Vec<String>,
     swing_link: usize,
-    /// World pose of the root link, and the chain to the swinging gripper's body: the URDF
-    /// model's swing pose at a planned q.
+    /// World pose of the root link, and the robot's forward kinematics of the swinging grasp
+    /// frame from it: the URDF model's swing pose at a planned q.
     root_world: Isometry3<f64>,
-    swing_chain: LinkChain,
+    swing_chain: TreeChain,
     pub(crate) poles: Vec<String>,
     owners: HashMap<ColliderHandle, Owner>,
     /// `adjacent[a][b]`: bodies a and b are one rigid group or joined by a joint.
@@ -323,7 +323,7 @@ impl Simulation {
     /// The swinging grasp frame the URDF model puts at `q` (the base is fixed).
     pub fn swing_grasp_pose_at(&self, q: &[f64]) -> Result<Isometry3<f64>, SimError> {
         self.check_len(q)?;
-        Ok(self.root_world * self.swing_chain.pose(q) * self.links[self.swing_link].1)
+        Ok(self.root_world * self.swing_chain.pose(q))
     }
 
     /// Contacts (penetrating or force-carrying) found by the last step.

@@ -70,7 +70,7 @@ impl Simulation {
         let pole_colliders = insert_poles(&mut pipeline, poles, &mut owners);
         let links = reported_links(robot, &model, &bodies, &body_links)?;
         let swing_link = robot.grasp_link(base.other());
-        let swing_chain = model.chain(body_links[links[swing_link].0]);
+        let swing_chain = robot.swing_chain(base).clone();
         let adjacent = body_adjacency(robot, &bodies);
         let in_base: Vec<bool> = bodies
             .iter()
