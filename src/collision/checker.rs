@@ -113,7 +113,7 @@ struct LinkCapsule {
 }
 
 /// A capsule placed in the base frame with its bounding sphere's centre.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 struct PlacedCapsule {
     a: Point3<f64>,
     b: Point3<f64>,
@@ -419,6 +419,14 @@ fn pair_chains(
         .collect()
 }
 
+/// The sphere around a capsule's segment midpoint that contains it.
+fn capsule_sphere(c: &Capsule) -> (Point3<f64>, f64) {
+    (
+        nalgebra::center(&c.a, &c.b),
+        (c.b - c.a).norm() / 2.0 + c.radius,
+    )
+}
+
 impl Checker {
     /// Builds the model for a step whose base gripper holds `world.footholds[base_foothold]`.
     /// The workspace filter (eq. 8–12, sphere at (0, 0, l1) of radius l234 plus the robot's
@@ -454,16 +462,7 @@ impl Checker {
             .collect();
         let pair_chains = pair_chains(&chains, &self_link_pairs);
         Checker {
-            swing_cap_spheres: swing
-                .caps
-                .iter()
-                .map(|c| {
-                    (
-                        nalgebra::center(&c.a, &c.b),
-                        (c.b - c.a).norm() / 2.0 + c.radius,
-                    )
-                })
-                .collect(),
+            swing_cap_spheres: swing.caps.iter().map(capsule_sphere).collect(),
             swing_caps: swing.caps,
             swing_sphere: swing.sphere,
             posed: None,
@@ -495,16 +494,7 @@ impl Checker {
             held_pole: foothold.pole,
             n_links: robot.links.len(),
             poses: vec![Isometry3::identity(); robot.links.len()],
-            world_caps: vec![
-                PlacedCapsule {
-                    a: Point3::origin(),
-                    b: Point3::origin(),
-                    mid: Point3::origin(),
-                    radius: 0.0,
-                    bound: 0.0,
-                };
-                n
-            ],
+            world_caps: vec![PlacedCapsule::default(); n],
         }
     }
 
@@ -904,44 +894,18 @@ mod tests {
             for s in &w.steps {
                 let mut c = Checker::new(&r, &w, s.base_gripper, s.base, DEFAULT_MARGIN);
                 let n = c.link_spheres.len();
-                // Entry k's moving link sphere and the link sphere its motion is seen from.
-                let entries: Vec<(usize, Option<usize>)> = (0..n)
-                    .map(|k| (k, None))
-                    .chain(
-                        c.self_link_pairs
-                            .iter()
-                            .zip(&c.pair_chains)
-                            .map(|(&(a, b), pc)| {
-                                let far = pc.as_ref().unwrap().0;
-                                let near = if far == a as usize { b } else { a };
-                                (far, Some(near as usize))
-                            }),
-                    )
-                    .collect();
+                let entries = motion_entries(&c);
                 for _ in 0..100 {
                     let (qa, dq) = random_segment(&r, &mut rng);
                     c.prepare_motion(&r, &qa, &dq);
                     let (v, acc): (Vec<f64>, Vec<f64>) =
                         (0..entries.len()).map(|k| c.motion_bound(k)).unzip();
                     let steps = 100;
-                    // Every capsule's segment points, in the base frame and each link's.
-                    let points = |c: &mut Checker, i: usize| -> Vec<Vec<Point3<f64>>> {
+                    let points = |c: &mut Checker, i: usize| {
                         let q: Vec<f64> = (0..dof)
                             .map(|j| qa[j] + dq[j] * i as f64 / steps as f64)
                             .collect();
-                        c.clearance(&r, &q); // places every capsule
-                        let base = Isometry3::identity();
-                        std::iter::once(&base)
-                            .chain(c.link_spheres.iter().map(|ls| &c.poses[ls.link]))
-                            .map(|frame| {
-                                let inv = frame.inverse();
-                                c.world_caps
-                                    .iter()
-                                    .flat_map(|w| [w.a, w.b, nalgebra::center(&w.a, &w.b)])
-                                    .map(|p| inv * p)
-                                    .collect()
-                            })
-                            .collect()
+                        capsule_points(c, &r, &q)
                     };
                     let mut path = vec![vec![0.0; 3 * c.capsules.len()]; n + 1];
                     let mut before = points(&mut c, 0);
@@ -985,6 +949,42 @@ mod tests {
             eprintln!("{robot}: bound / static rate at σ = 1/4, median {median:.3}");
             assert!(median < 0.8, "{robot}: median ratio {median}");
         }
+    }
+
+    /// Entry k of the motion bounds: its moving link sphere and the link sphere its motion is
+    /// seen from (`None`: the base frame).
+    fn motion_entries(c: &Checker) -> Vec<(usize, Option<usize>)> {
+        (0..c.link_spheres.len())
+            .map(|k| (k, None))
+            .chain(
+                c.self_link_pairs
+                    .iter()
+                    .zip(&c.pair_chains)
+                    .map(|(&(a, b), pc)| {
+                        let far = pc.as_ref().unwrap().0;
+                        let near = if far == a as usize { b } else { a };
+                        (far, Some(near as usize))
+                    }),
+            )
+            .collect()
+    }
+
+    /// Every capsule's segment ends and midpoint at `q`, in the base frame and in each link
+    /// sphere's link frame.
+    fn capsule_points(c: &mut Checker, r: &Robot, q: &[f64]) -> Vec<Vec<Point3<f64>>> {
+        c.clearance(r, q); // places every capsule
+        let base = Isometry3::identity();
+        std::iter::once(&base)
+            .chain(c.link_spheres.iter().map(|ls| &c.poses[ls.link]))
+            .map(|frame| {
+                let inv = frame.inverse();
+                c.world_caps
+                    .iter()
+                    .flat_map(|w| [w.a, w.b, nalgebra::center(&w.a, &w.b)])
+                    .map(|p| inv * p)
+                    .collect()
+            })
+            .collect()
     }
 
     /// The motion rates bound the motion: between two configurations Δq apart (small, and

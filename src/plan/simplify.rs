@@ -110,6 +110,25 @@ fn same_q(a: &[f64; MAX_DOF], b: &[f64; MAX_DOF], dof: usize) -> bool {
     (0..dof).all(|k| (a[k] - b[k]).abs() <= 1e-6)
 }
 
+/// The number of pieces the spline is validated in: the shortcut's length and turn at the
+/// planning resolution, like every edge, and at least 8.
+fn spline_pieces(motion: &Motion<'_>, sc: &Shortcut) -> usize {
+    let length: f64 = sc
+        .vertices
+        .windows(2)
+        .map(|w| (w[1].p - w[0].p).norm())
+        .sum();
+    let angle: f64 = sc
+        .vertices
+        .windows(2)
+        .map(|w| w[0].rot.angle_to(&w[1].rot))
+        .sum();
+    (length / motion.cfg.task_step)
+        .max(angle / motion.cfg.angle_step)
+        .ceil()
+        .max(8.0) as usize
+}
+
 /// The B-spline smoothing of a task-space shortcut; `None` when the spline cannot be made
 /// valid (the caller keeps the polyline). Joint space paths are not splined (shortcut only).
 pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DOF]>> {
@@ -118,17 +137,7 @@ pub fn smooth(motion: &mut Motion<'_>, sc: &Shortcut) -> Option<Vec<[f64; MAX_DO
     }
     let positions: Vec<_> = sc.vertices.iter().map(|v| v.p).collect();
     let mut spline = RationalCubicBSpline::new(&positions).ok()?;
-    let length: f64 = positions.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
-    let angle: f64 = sc
-        .vertices
-        .windows(2)
-        .map(|w| w[0].rot.angle_to(&w[1].rot))
-        .sum();
-    // Sampled at the planning resolution, like every edge.
-    let n = (length / motion.cfg.task_step)
-        .max(angle / motion.cfg.angle_step)
-        .ceil()
-        .max(8.0) as usize;
+    let n = spline_pieces(motion, sc);
     let start = sc.vertices[0];
     let goal = *sc.vertices.last()?;
     let mut targets = Vec::with_capacity(n);
