@@ -160,3 +160,46 @@ fn check_reports_an_approach_out_of_reach_at_a_joint_limit() {
         }
     }
 }
+
+/// A climb's steps are checked even where the world does not list them as `[[steps]]`: a
+/// climb step whose target no IK solution reaches fails `check` (exit 1), named by the
+/// climb's id and the step's place in it, and the reachable one reports the same ends as the
+/// listed step with the same footholds.
+#[test]
+fn check_checks_the_footholds_of_unlisted_climb_steps() {
+    let text = std::fs::read_to_string("worlds/paper-5d.toml").unwrap();
+    let head = &text[..text.find("[[steps]]").unwrap()];
+    let dir = std::env::temp_dir().join(format!("trussclimb-check-climb-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("w.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "{head}[[climbs]]\nid = \"C1\"\nsteps = [[\"P1\", \"P0\", \"P2\"], [\"P2\", \"P1\", \"P4\"]]\n"
+        ),
+    )
+    .unwrap();
+    let run = |world: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+            .args(["check", world, "--json"])
+            .output()
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (out.status.code(), v)
+    };
+    let (code, v) = run(path.to_str().unwrap());
+    assert_eq!(code, Some(1));
+    let steps = v["steps"].as_array().unwrap();
+    let ids: Vec<&str> = steps.iter().map(|s| s["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["C1/1", "C1/2"]);
+    assert_eq!(steps[0]["feasible"], true);
+    assert_eq!(steps[1]["feasible"], false);
+    assert_eq!(steps[1]["ends"][1]["foothold"], "P4");
+    assert_eq!(steps[1]["ends"][1]["ik_solutions"], 0);
+    // C1/1 is paper-5d's S1 (base P1, from P0 to P2, held by g1).
+    let (_, listed) = run("paper-5d");
+    let s1 = &listed["steps"][0];
+    assert_eq!(s1["id"], "S1");
+    assert_eq!(s1["ends"], steps[0]["ends"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
