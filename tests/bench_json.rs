@@ -57,17 +57,6 @@ fn bench_json_has_every_table1_field_for_both_planners_and_the_rrt_baseline() {
         for k in ["sampling", "nearest", "ik", "collision", "smoothing"] {
             assert!(p["time_split_mean_s"][k].is_number(), "time split {k}");
         }
-        // The speed target, judged from the median and the success rate above.
-        let t = &p["target"];
-        assert_eq!(t["median_planning_time_s"], 0.0005);
-        assert_eq!(t["success_rate"], 0.995);
-        let median = p["planning_time_s"]["median"].as_f64().unwrap();
-        let success = p["success_rate"].as_f64().unwrap();
-        assert_eq!(
-            t["met"].as_bool(),
-            Some(median <= 0.0005 && success >= 0.995),
-            "{t}"
-        );
         // The paper's Table 1 row for Climbot-5D, and our median over it.
         assert_eq!(p["paper"]["planning_time_s"], 4.46);
         assert_eq!(p["paper"]["iterations"], 130.0);

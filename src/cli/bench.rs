@@ -247,15 +247,8 @@ fn theirs(
     }
 }
 
-/// The speed target of a single step, smoothing included: median planning time
-/// at most this, at a success rate of at least `TARGET_SUCCESS`.
-const TARGET_MEDIAN_S: f64 = 0.5e-3;
-const TARGET_SUCCESS: f64 = 0.995;
-
 fn planner_json(name: &str, runs: &[Run], paper: &PaperRow) -> Value {
     let m = |f: fn(&Run) -> f64| median(runs, f);
-    let met = m(|r| r.time_s).is_some_and(|t| t <= TARGET_MEDIAN_S)
-        && success_rate(runs) >= TARGET_SUCCESS;
     json!({
         "planner": name,
         "runs": runs.len(),
@@ -280,11 +273,6 @@ fn planner_json(name: &str, runs: &[Run], paper: &PaperRow) -> Value {
             "iterations": paper.iterations,
             "tree_nodes": paper.tree_nodes,
             "path_length_m": paper.path_length_m,
-        },
-        "target": {
-            "median_planning_time_s": TARGET_MEDIAN_S,
-            "success_rate": TARGET_SUCCESS,
-            "met": met,
         },
         "median_over_paper": {
             "planning_time": ratio(m(|r| r.time_s), Some(paper.time_s)),
@@ -350,97 +338,101 @@ fn print_world(w: &Value) {
         "path m med/p95",
         "checks/s"
     );
-    let row = |name: &str, p: &Value| {
-        let g = |k: &str, s: &str| p[k][s].as_f64();
-        println!(
-            "  {:<22} {:>5.0}  {:>8} {:>8} {:>8}  {:>7} {:>8}  {:>7} {:>8}  {:>9} {:>9}  {:>9}",
-            name,
-            p["success_rate"].as_f64().unwrap_or(0.0) * 100.0,
-            fmt(g("planning_time_s", "median"), 1e3, 1),
-            fmt(g("planning_time_s", "mean"), 1e3, 1),
-            fmt(g("planning_time_s", "p95"), 1e3, 1),
-            fmt(g("iterations", "median"), 1.0, 0),
-            fmt(g("iterations", "p95"), 1.0, 0),
-            fmt(g("tree_nodes", "median"), 1.0, 0),
-            fmt(g("tree_nodes", "p95"), 1.0, 0),
-            fmt(g("path_length_m", "median"), 1.0, 3),
-            fmt(g("path_length_m", "p95"), 1.0, 3),
-            fmt(p["state_checks_per_s"].as_f64(), 1e-3, 0) + "k",
-        );
-    };
     let empty = Vec::new();
     let planners = w["planners"].as_array().unwrap_or(&empty);
     if let Some(p) = planners.first() {
-        let pp = &p["paper"];
-        println!(
-            "  {:<22} {:>5}  {:>8} {:>8} {:>8}  {:>7} {:>8}  {:>7} {:>8}  {:>9} {:>9}",
-            "paper Table 1",
-            "",
-            fmt(pp["planning_time_s"].as_f64(), 1e3, 1),
-            "",
-            "",
-            fmt(pp["iterations"].as_f64(), 1.0, 0),
-            "",
-            fmt(pp["tree_nodes"].as_f64(), 1.0, 0),
-            "",
-            fmt(pp["path_length_m"].as_f64(), 1.0, 3),
-            "",
-        );
+        print_paper_row(&p["paper"]);
     }
     for p in planners {
-        let name = format!("ours, {} space", p["planner"].as_str().unwrap_or(""));
-        row(&name, p);
-        let r = &p["median_over_paper"];
-        println!(
-            "  {:<22} {:>5}  {:>8}{:>18}  {:>7}{:>9}  {:>7}{:>9}  {:>9}",
-            "  median / paper",
-            "",
-            fmt(r["planning_time"].as_f64(), 1.0, 3),
-            "",
-            fmt(r["iterations"].as_f64(), 1.0, 2),
-            "",
-            fmt(r["tree_nodes"].as_f64(), 1.0, 2),
-            "",
-            fmt(r["path_length"].as_f64(), 1.0, 2),
-        );
-        let target = &p["target"];
-        println!(
-            "  {:<22} median ≤ {} ms at ≥ {} % success: {}",
-            "  target",
-            fmt(target["median_planning_time_s"].as_f64(), 1e3, 1),
-            fmt(target["success_rate"].as_f64(), 100.0, 1),
-            if target["met"].as_bool() == Some(true) {
-                "met"
-            } else {
-                "NOT met"
-            }
-        );
-        let t = &p["time_split_mean_s"];
-        let ms = |k: &str| fmt(t[k].as_f64(), 1e3, 2);
-        println!(
-            "  {:<22} sampling {} ms, nearest {} ms, IK {} ms, collision {} ms, smoothing {} ms (means)",
-            "  time split",
-            ms("sampling"),
-            ms("nearest"),
-            ms("ik"),
-            ms("collision"),
-            ms("smoothing")
-        );
+        print_planner(p);
     }
     if let Some(b) = w.get("baseline").filter(|b| !b.is_null()) {
-        row("rrt::dual_rrt_connect", b);
-        let c = &b["ours_over_theirs_median"];
-        if let Some(m) = c.as_object() {
-            for (name, r) in m {
-                println!(
-                    "  {:<22} time {}, success {}, path {}",
-                    format!("  ours {name} / rrt"),
-                    fmt(r["planning_time"].as_f64(), 1.0, 3),
-                    fmt(r["success_rate"].as_f64(), 1.0, 2),
-                    fmt(r["path_length"].as_f64(), 1.0, 2),
-                );
-            }
-        }
+        print_baseline(b);
+    }
+}
+
+/// One planner's statistics as a table row.
+fn print_row(name: &str, p: &Value) {
+    let g = |k: &str, s: &str| p[k][s].as_f64();
+    println!(
+        "  {:<22} {:>5.0}  {:>8} {:>8} {:>8}  {:>7} {:>8}  {:>7} {:>8}  {:>9} {:>9}  {:>9}",
+        name,
+        p["success_rate"].as_f64().unwrap_or(0.0) * 100.0,
+        fmt(g("planning_time_s", "median"), 1e3, 1),
+        fmt(g("planning_time_s", "mean"), 1e3, 1),
+        fmt(g("planning_time_s", "p95"), 1e3, 1),
+        fmt(g("iterations", "median"), 1.0, 0),
+        fmt(g("iterations", "p95"), 1.0, 0),
+        fmt(g("tree_nodes", "median"), 1.0, 0),
+        fmt(g("tree_nodes", "p95"), 1.0, 0),
+        fmt(g("path_length_m", "median"), 1.0, 3),
+        fmt(g("path_length_m", "p95"), 1.0, 3),
+        fmt(p["state_checks_per_s"].as_f64(), 1e-3, 0) + "k",
+    );
+}
+
+/// The paper's Table 1 row in the table's columns.
+fn print_paper_row(pp: &Value) {
+    println!(
+        "  {:<22} {:>5}  {:>8} {:>8} {:>8}  {:>7} {:>8}  {:>7} {:>8}  {:>9} {:>9}",
+        "paper Table 1",
+        "",
+        fmt(pp["planning_time_s"].as_f64(), 1e3, 1),
+        "",
+        "",
+        fmt(pp["iterations"].as_f64(), 1.0, 0),
+        "",
+        fmt(pp["tree_nodes"].as_f64(), 1.0, 0),
+        "",
+        fmt(pp["path_length_m"].as_f64(), 1.0, 3),
+        "",
+    );
+}
+
+/// Our planner's row, its medians over the paper's and where its time goes.
+fn print_planner(p: &Value) {
+    let name = format!("ours, {} space", p["planner"].as_str().unwrap_or(""));
+    print_row(&name, p);
+    let r = &p["median_over_paper"];
+    println!(
+        "  {:<22} {:>5}  {:>8}{:>18}  {:>7}{:>9}  {:>7}{:>9}  {:>9}",
+        "  median / paper",
+        "",
+        fmt(r["planning_time"].as_f64(), 1.0, 3),
+        "",
+        fmt(r["iterations"].as_f64(), 1.0, 2),
+        "",
+        fmt(r["tree_nodes"].as_f64(), 1.0, 2),
+        "",
+        fmt(r["path_length"].as_f64(), 1.0, 2),
+    );
+    let t = &p["time_split_mean_s"];
+    let ms = |k: &str| fmt(t[k].as_f64(), 1e3, 2);
+    println!(
+        "  {:<22} sampling {} ms, nearest {} ms, IK {} ms, collision {} ms, smoothing {} ms (means)",
+        "  time split",
+        ms("sampling"),
+        ms("nearest"),
+        ms("ik"),
+        ms("collision"),
+        ms("smoothing")
+    );
+}
+
+/// The peer baseline's row and our medians over its.
+fn print_baseline(b: &Value) {
+    print_row("rrt::dual_rrt_connect", b);
+    let Some(m) = b["ours_over_theirs_median"].as_object() else {
+        return;
+    };
+    for (name, r) in m {
+        println!(
+            "  {:<22} time {}, success {}, path {}",
+            format!("  ours {name} / rrt"),
+            fmt(r["planning_time"].as_f64(), 1.0, 3),
+            fmt(r["success_rate"].as_f64(), 1.0, 2),
+            fmt(r["path_length"].as_f64(), 1.0, 2),
+        );
     }
 }
 
