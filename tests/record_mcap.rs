@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use foxglove::Decode;
-use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
+use foxglove::schemas::{FrameTransforms, JointStates, Log, SceneUpdate};
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use trussclimb::record::{
     ClimbStepEvent, ContactEvent, FramePose, JointSample, LinkGeometry, LinkShape, PlanTrees,
@@ -213,8 +213,12 @@ fn expected_topics() -> BTreeMap<&'static str, (&'static str, &'static str, &'st
         ("/contacts/markers", pb("foxglove.SceneUpdate")),
         ("/tf", pb("foxglove.FrameTransforms")),
         ("/log", pb("foxglove.Log")),
-        ("/robot_description", js("std_msgs/String")),
+        (
+            "/robot_description",
+            ("std_msgs/msg/String", "ros2msg", "cdr"),
+        ),
         ("/joint_states", js("trussclimb.JointStates")),
+        ("/joint_states/actual", pb("foxglove.JointStates")),
         ("/tracking_error", js("trussclimb.TrackingError")),
         ("/contacts", js("trussclimb.Contact")),
         ("/climb/step", js("trussclimb.ClimbStep")),
@@ -283,6 +287,7 @@ fn own_timestamps(topic: &str, data: &[u8]) -> Vec<u64> {
             .map(|t| ns(&t.timestamp))
             .collect(),
         "/log" => vec![ns(&Log::decode(data).unwrap().timestamp)],
+        "/joint_states/actual" => vec![ns(&JointStates::decode(data).unwrap().timestamp)],
         "/truss" | "/robot" | "/plan/path" | "/contacts/markers" => {
             let u = SceneUpdate::decode(data).unwrap();
             let d = u.deletions.iter().map(|d| ns(&d.timestamp));
@@ -371,8 +376,30 @@ fn scene_entities_are_the_poles_and_the_urdf_links() {
                 assert!(f.transforms.iter().all(|t| t.parent_frame_id == "world"));
             }
             "/robot_description" => {
-                let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-                assert_eq!(v["data"], std::fs::read_to_string(URDF).unwrap());
+                let urdf = std::fs::read_to_string(URDF).unwrap();
+                // A CDR decoder gets the URDF text back ...
+                #[derive(serde::Deserialize)]
+                struct RosString {
+                    data: String,
+                }
+                let decoded: RosString = cdr::deserialize(&m.data).unwrap();
+                assert_eq!(decoded.data, urdf);
+                // ... and the bytes are CDR's: the little-endian encapsulation header, the
+                // string's length with its terminating NUL, the text, the NUL.
+                let n = urdf.len() + 1;
+                assert_eq!(m.data[..4], [0, 1, 0, 0]);
+                assert_eq!(m.data[4..8], (n as u32).to_le_bytes());
+                assert_eq!(&m.data[8..8 + urdf.len()], urdf.as_bytes());
+                assert_eq!(m.data[8 + urdf.len()..], [0]);
+            }
+            "/joint_states/actual" => {
+                let j = JointStates::decode(&m.data[..]).unwrap();
+                assert!(!j.joints.is_empty());
+                assert!(
+                    j.joints
+                        .iter()
+                        .all(|s| s.position.is_some_and(f64::is_finite))
+                );
             }
             _ => {}
         }

@@ -10,7 +10,8 @@
 //! Topics (a contract for readers written by others):
 //! `/truss`, `/robot`, `/plan/path`, `/contacts/markers` (foxglove.SceneUpdate),
 //! `/tf` (foxglove.FrameTransforms), `/log` (foxglove.Log),
-//! `/robot_description` (std_msgs/String as JSON `{"data": …}`),
+//! `/joint_states/actual` (foxglove.JointStates),
+//! `/robot_description` (ROS 2 std_msgs/msg/String, CDR),
 //! `/joint_states`, `/tracking_error`, `/contacts`, `/climb/step`, `/verdict` (JSON).
 
 mod error;
@@ -38,12 +39,14 @@ pub mod topic {
     pub const TF: &str = "/tf";
     /// URDF collision geometry locked to the link frames (foxglove.SceneUpdate).
     pub const ROBOT: &str = "/robot";
-    /// The URDF text (std_msgs/String as JSON).
+    /// The URDF text (ROS 2 std_msgs/msg/String, CDR).
     pub const ROBOT_DESCRIPTION: &str = "/robot_description";
     /// The swinging gripper's planned path and the RRT trees (foxglove.SceneUpdate).
     pub const PLAN_PATH: &str = "/plan/path";
     /// Planned and actual joint positions, velocities, efforts (JSON).
     pub const JOINT_STATES: &str = "/joint_states";
+    /// Actual joint positions, velocities, efforts (foxglove.JointStates).
+    pub const JOINT_STATES_ACTUAL: &str = "/joint_states/actual";
     /// Joint and grasp-frame tracking errors (JSON).
     pub const TRACKING_ERROR: &str = "/tracking_error";
     /// Every contact event (JSON).

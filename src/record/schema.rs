@@ -1,5 +1,6 @@
-//! trussclimb's JSON topics: schema names, hand-written JSON Schemas and the message bodies.
-//! These are a contract for readers written by others; change them only with a new name.
+//! The schemas of the topics that are not Foxglove's: trussclimb's JSON topics (schema names,
+//! hand-written JSON Schemas and the message bodies) and the ROS 2 robot description. These
+//! are a contract for readers written by others; change them only with a new name.
 //!
 //! Every message has `timestamp` (`{sec, nsec}`, Foxglove's JSON time) equal to its log time.
 
@@ -10,8 +11,15 @@ pub const JSON_SCHEMA_ENCODING: &str = "jsonschema";
 /// Message encoding of every JSON topic.
 pub const JSON_ENCODING: &str = "json";
 
-/// `/robot_description`.
-pub const STRING_NAME: &str = "std_msgs/String";
+/// `/robot_description`: ROS 2's `std_msgs/msg/String`, ros2msg schema, CDR messages (the
+/// encoding Foxglove's URDF layer and Rerun's MCAP importer read a robot description in).
+pub const ROS2_STRING_NAME: &str = "std_msgs/msg/String";
+/// Schema encoding of a ROS 2 message definition.
+pub const ROS2MSG_SCHEMA_ENCODING: &str = "ros2msg";
+/// Message encoding of ROS 2 messages (little-endian CDR with its encapsulation header).
+pub const CDR_ENCODING: &str = "cdr";
+/// The `.msg` definition of `std_msgs/msg/String`.
+pub const ROS2_STRING_DEFINITION: &str = "string data\n";
 /// `/joint_states`.
 pub const JOINT_STATES_NAME: &str = "trussclimb.JointStates";
 /// `/tracking_error`.
@@ -22,14 +30,6 @@ pub const CONTACT_NAME: &str = "trussclimb.Contact";
 pub const CLIMB_STEP_NAME: &str = "trussclimb.ClimbStep";
 /// `/verdict`.
 pub const VERDICT_NAME: &str = "trussclimb.Verdict";
-
-/// JSON Schema of `/robot_description` (ROS std_msgs/String).
-pub const STRING_SCHEMA: &str = r#"{
-  "title": "std_msgs/String",
-  "type": "object",
-  "properties": { "data": { "type": "string" } },
-  "required": ["data"]
-}"#;
 
 /// JSON Schema of `/joint_states`.
 pub const JOINT_STATES_SCHEMA: &str = r#"{
@@ -137,6 +137,7 @@ impl Time {
     }
 }
 
+/// `std_msgs/msg/String`, serialised as CDR.
 #[derive(Serialize)]
 pub(crate) struct StringMsg<'a> {
     pub data: &'a str,
@@ -207,7 +208,6 @@ mod tests {
     #[test]
     fn every_json_schema_parses_and_names_its_title() {
         for (name, text) in [
-            (STRING_NAME, STRING_SCHEMA),
             (JOINT_STATES_NAME, JOINT_STATES_SCHEMA),
             (TRACKING_ERROR_NAME, TRACKING_ERROR_SCHEMA),
             (CONTACT_NAME, CONTACT_SCHEMA),

@@ -8,8 +8,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use foxglove::schemas::{
-    FrameTransform, FrameTransforms, Log, SceneEntityDeletion, SceneUpdate, log,
-    scene_entity_deletion,
+    FrameTransform, FrameTransforms, JointState, JointStates, Log, SceneEntityDeletion,
+    SceneUpdate, log, scene_entity_deletion,
 };
 use foxglove::{
     Channel, Context, McapAttachment, McapCompression, McapWriteOptions, McapWriterHandle,
@@ -65,6 +65,7 @@ struct Channels {
     log: Channel<Log>,
     robot_description: Arc<RawChannel>,
     joint_states: Arc<RawChannel>,
+    joint_states_actual: Channel<JointStates>,
     tracking_error: Arc<RawChannel>,
     contacts: Arc<RawChannel>,
     climb_step: Arc<RawChannel>,
@@ -90,7 +91,16 @@ impl Channels {
             contact_markers: ctx.channel_builder(topic::CONTACT_MARKERS).build(),
             tf: ctx.channel_builder(topic::TF).build(),
             log: ctx.channel_builder(topic::LOG).build(),
-            robot_description: json(topic::ROBOT_DESCRIPTION, js::STRING_NAME, js::STRING_SCHEMA)?,
+            robot_description: ctx
+                .channel_builder(topic::ROBOT_DESCRIPTION)
+                .message_encoding(js::CDR_ENCODING)
+                .schema(Schema::new(
+                    js::ROS2_STRING_NAME,
+                    js::ROS2MSG_SCHEMA_ENCODING,
+                    js::ROS2_STRING_DEFINITION.as_bytes().to_vec(),
+                ))
+                .build_raw()?,
+            joint_states_actual: ctx.channel_builder(topic::JOINT_STATES_ACTUAL).build(),
             joint_states: json(
                 topic::JOINT_STATES,
                 js::JOINT_STATES_NAME,
@@ -271,14 +281,15 @@ impl Recorder {
         self.after_log(ns)
     }
 
-    /// `/robot_description` at time 0: the URDF text as std_msgs/String `{"data": …}`.
+    /// `/robot_description` at time 0: the URDF text as a CDR `std_msgs/msg/String`.
     pub fn log_robot_description(&mut self, urdf: &str) -> Result<(), RecordError> {
         let ns = self.stamp(&[topic::ROBOT_DESCRIPTION], 0.0)?;
-        Self::json(
-            &self.channels.robot_description,
-            ns,
-            &js::StringMsg { data: urdf },
-        )?;
+        let msg = js::StringMsg { data: urdf };
+        let data = cdr::serialize::<_, _, cdr::CdrLe>(&msg, cdr::Infinite)
+            .map_err(|e| RecordError::Input(format!("robot description: {e}")))?;
+        self.channels
+            .robot_description
+            .log_with_meta(&data, PartialMetadata::with_log_time(ns));
         self.after_log(ns)
     }
 
@@ -363,7 +374,7 @@ impl Recorder {
                 s.effort.len()
             )));
         }
-        let ns = self.stamp(&[topic::JOINT_STATES], time_s)?;
+        let ns = self.stamp(&[topic::JOINT_STATES, topic::JOINT_STATES_ACTUAL], time_s)?;
         let msg = js::JointStatesMsg {
             timestamp: Time::from_ns(ns),
             name: s.names,
@@ -373,6 +384,20 @@ impl Recorder {
             effort: s.effort,
         };
         Self::json(&self.channels.joint_states, ns, &msg)?;
+        let joints = (0..n)
+            .map(|k| JointState {
+                name: s.names[k].clone(),
+                position: Some(s.actual[k]),
+                velocity: Some(s.velocity[k]),
+                acceleration: None,
+                effort: Some(s.effort[k]),
+            })
+            .collect();
+        let actual = JointStates {
+            timestamp: Some(timestamp(ns)),
+            joints,
+        };
+        self.channels.joint_states_actual.log_with_time(&actual, ns);
         self.after_log(ns)
     }
 
