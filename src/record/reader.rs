@@ -208,6 +208,11 @@ pub fn replay_summary(path: &Path) -> Result<ReplaySummary, RecordError> {
         path: path.to_path_buf(),
         error,
     })?;
+    replay_summary_of(&data, path)
+}
+
+/// [`replay_summary`] of a recording's bytes; `path` names it in errors.
+pub fn replay_summary_of(data: &[u8], path: &Path) -> Result<ReplaySummary, RecordError> {
     let not_mcap = |reason: &str| RecordError::NotMcap {
         path: path.to_path_buf(),
         reason: reason.to_string(),
