@@ -8,6 +8,9 @@ mod check;
 mod plan;
 mod recording;
 mod replay;
+mod report;
+mod shard;
+mod suite;
 mod verify;
 
 use std::path::{Path, PathBuf};
@@ -73,27 +76,10 @@ pub enum Command {
     /// Exit 0 when every step passes (zero contacts, zero UNSAFE planner/physics
     /// disagreements, every plan sample within the URDF joint limits, target reached within
     /// 2 mm and 1°), 1 when one fails or cannot be planned, 2 on a malformed world or plan.
-    /// Put it in CI as is.
-    Verify {
-        /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: paper-5d]
-        world: Option<String>,
-        /// Verify this plan file instead of planning.
-        #[arg(long, value_name = "FILE")]
-        plan: Option<PathBuf>,
-        #[command(flatten)]
-        select: Select,
-        #[command(flatten)]
-        planner: PlannerArgs,
-        /// Record the run to this MCAP file (default: <world name>.mcap, or <climb>.mcap).
-        #[arg(long, value_name = "FILE.mcap")]
-        record: Option<PathBuf>,
-        /// Also record the two Bi-RRT trees of every planned step on /plan/path.
-        #[arg(long)]
-        record_trees: bool,
-        /// Print one JSON document on stdout instead of the human report.
-        #[arg(long)]
-        json: bool,
-    },
+    /// Put it in CI as is. Several worlds (files, built-in names, directories, globs),
+    /// `--seeds` or any suite option run a suite: each (world, step or climb, seed) one case,
+    /// in parallel, with `--junit`, `--jsonl`, `--record-dir` and `--shard` (docs/ci.md).
+    Verify(verify::VerifyArgs),
     /// Reproduce the paper's Table 1 and compare with the `rrt` crate, in one run.
     Bench {
         /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: both paper worlds]
@@ -109,10 +95,32 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Reports of suite runs: `report merge` joins the --jsonl files of a suite's shards.
+    Report {
+        #[command(subcommand)]
+        command: ReportCommand,
+    },
     /// Summarise an MCAP recording (topics, counts, verdict); tolerates truncated files.
     Replay {
         file: PathBuf,
         /// Print one JSON document on stdout instead of the human report.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+pub enum ReportCommand {
+    /// Merge the --jsonl files of every shard of a suite: each shard and each case exactly
+    /// once (else exit 2), the summary, the worst case's exit code.
+    Merge {
+        /// The shards' JSON Lines files (`verify --jsonl`), in any order.
+        #[arg(required = true, value_name = "SHARD.jsonl")]
+        files: Vec<PathBuf>,
+        /// Write the merged JUnit XML report here.
+        #[arg(long, value_name = "FILE.xml")]
+        junit: Option<PathBuf>,
+        /// Print one JSON document on stdout instead of the summary table.
         #[arg(long)]
         json: bool,
     },
@@ -269,23 +277,10 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             out,
             json,
         } => plan::run(&world, &select, &planner, out.as_deref(), json),
-        Command::Verify {
-            world,
-            plan,
-            select,
-            planner,
-            record,
-            record_trees,
-            json,
-        } => verify::run(
-            &world,
-            plan.as_deref(),
-            &select,
-            &planner,
-            record.as_deref(),
-            record_trees,
-            json,
-        ),
+        Command::Verify(args) => verify::run(&args),
+        Command::Report {
+            command: ReportCommand::Merge { files, junit, json },
+        } => report::merge(&files, junit.as_deref(), json),
         Command::Bench {
             world,
             runs,

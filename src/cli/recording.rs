@@ -93,6 +93,28 @@ impl Recording {
         })
     }
 
+    /// A recording that writes nothing: a suite case without `--record-dir`.
+    pub fn disabled(robot: &Robot) -> Recording {
+        Recording {
+            rec: None,
+            offset: 0.0,
+            joint_names: robot.joints.iter().map(|j| j.name.clone()).collect(),
+            error: None,
+            trees: Default::default(),
+        }
+    }
+
+    /// Closes the recording and deletes its file: a suite case that passed is recorded only
+    /// with `--record-all`, and the file never had its final name.
+    pub fn discard(mut self) -> Result<()> {
+        if let Some(rec) = self.rec.take() {
+            let partial = rec.abandon();
+            std::fs::remove_file(&partial)
+                .with_context(|| format!("cannot remove {}", partial.display()))?;
+        }
+        Ok(())
+    }
+
     fn with(
         &mut self,
         f: impl FnOnce(&mut Recorder) -> Result<(), trussclimb::record::RecordError>,

@@ -190,7 +190,7 @@ fn max_jump(a: &[Isometry3<f64>], b: &[Isometry3<f64>]) -> (f64, f64, usize) {
 /// at), each plan must start where the leg before it ended (the next leg starts from the
 /// simulated joints; the planner writes the same vector), and each leg must start holding
 /// its from-foothold.
-fn check_legs(
+pub fn check_legs(
     robot: &Robot,
     world: &World,
     legs: &[ClimbLeg],
