@@ -104,15 +104,11 @@ fn a_refused_plan_exits_2_before_recording_anything() {
     let plan: Value = serde_json::from_str(&text).unwrap();
     // Each edit is in the plan's third step: the two steps before it would have been
     // simulated and recorded before the edit was found.
-    let edits: [(&str, Edit); 4] = [
+    let edits: [(&str, Edit); 3] = [
         ("base_link", |s| s["base_link"] = "g3_grasp".into()),
         ("to_pose", |s| {
             s["to_pose"]["position"][2] =
                 (s["to_pose"]["position"][2].as_f64().unwrap() + 0.1).into()
-        }),
-        ("from_pose", |s| {
-            s["from_pose"]["position"][0] =
-                (s["from_pose"]["position"][0].as_f64().unwrap() + 0.1).into()
         }),
         ("does not start holding its from-foothold", |s| {
             let q = &mut s["samples"][0]["q"][0];

@@ -316,8 +316,9 @@ fn base_of(step: &PlanStep) -> Result<Gripper> {
     }
 }
 
-/// One step checked: its base gripper, its base, from and to poses footholds of the world,
-/// and its first sample holding the from-foothold (the simulation starts there as it is).
+/// One step checked: its base gripper, its base and to poses footholds of the world, and its
+/// first sample holding `from_pose` (the simulation starts there as it is). `from_pose` need
+/// not be a foothold; the step's gait is then "unknown".
 fn check_step<'p>(
     world: &World,
     robot: &Robot,
@@ -326,25 +327,30 @@ fn check_step<'p>(
 ) -> Result<StepRun<'p>> {
     let base = base_of(step)?;
     let base_foothold = foothold_at(world, &step.base_pose, "base_pose", &step.id)?;
-    let from = foothold_at(world, &step.from_pose, "from_pose", &step.id)?;
     let target_foothold = foothold_at(world, &step.to_pose, "to_pose", &step.id)?;
     let base_frame = world.footholds[base_foothold].frame;
     check_start(robot, base, &base_frame, step, cfg)?;
-    let r = trussclimb::plan::StepRequest {
-        id: step.id.clone(),
-        base: Gripper::G1,
-        base_foothold,
-        from,
-        to: target_foothold,
-        start_q: None,
-        avoid_goal_q: Vec::new(),
+    let gait = match foothold_at(world, &step.from_pose, "from_pose", &step.id) {
+        Ok(from) => super::plan::gait(
+            world,
+            &trussclimb::plan::StepRequest {
+                id: step.id.clone(),
+                base: Gripper::G1,
+                base_foothold,
+                from,
+                to: target_foothold,
+                start_q: None,
+                avoid_goal_q: Vec::new(),
+            },
+        ),
+        Err(_) => "unknown",
     };
     Ok(StepRun {
         step,
         base,
         base_foothold,
         target_foothold,
-        gait: super::plan::gait(world, &r),
+        gait,
     })
 }
 
