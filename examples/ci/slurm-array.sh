@@ -2,6 +2,7 @@
 # Slurm: the verification suite as a 4-task job array, then a merge job that runs once every
 # task has succeeded (afterok). Submit from the folder that holds the trusses:
 #
+#   mkdir -p results                  # Slurm opens the --output files before the script runs
 #   jid=$(sbatch --parsable slurm-array.sh)
 #   sbatch --dependency=afterok:$jid --kill-on-invalid-dep=yes \
 #          --wrap 'trussclimb report merge results/shard-*.jsonl --junit results/all.xml'
@@ -15,7 +16,6 @@
 #SBATCH --cpus-per-task=2
 #SBATCH --output=results/shard-%a.log
 set -euo pipefail
-mkdir -p results
 exec trussclimb verify trusses/ --seeds 1..20 -j "${SLURM_CPUS_PER_TASK:-1}" \
   --jsonl "results/shard-${SLURM_ARRAY_TASK_ID}.jsonl" \
   --record-dir results/recordings

@@ -37,7 +37,7 @@ use trussclimb::world::{DEFAULT_WORLD, World, builtin_names};
 pub struct SuiteArgs {
     /// Seeds to run each case with: a range `1..20` (both ends included), a list `1,3,5`, or
     /// both `1..4,9` [default: --seed].
-    #[arg(long, value_name = "SEEDS", conflicts_with = "plan")]
+    #[arg(long, value_name = "SEEDS", conflicts_with_all = ["plan", "seed"])]
     pub seeds: Option<String>,
     /// Worker threads running cases [default: the number of cores].
     #[arg(short = 'j', long = "jobs", value_name = "N")]
@@ -407,11 +407,14 @@ fn try_case(case: &Case, l: &Loaded, ctx: &Ctx, warnings: &mut Warnings) -> Resu
     let summary = summarise(&input, &checked, &executed);
     let mut verdict = summary.doc.as_object().cloned().unwrap_or_default();
     let keep = path.is_some() && (!summary.pass || ctx.record_all);
-    let recording = if keep {
-        Some(rec.finish(&summary.recorded_verdict)?)
-    } else {
+    let recording = if !keep {
         rec.discard()?;
         None
+    } else if executed.interrupted {
+        // Interrupted: the recording stays as its .partial.mcap, never under its final name.
+        rec.finish(&summary.recorded_verdict).ok()
+    } else {
+        Some(rec.finish(&summary.recorded_verdict)?)
     };
     verdict.insert(
         "recording".into(),
@@ -446,10 +449,8 @@ impl Sink {
         };
         let bar = ProgressBar::new(header.cases.len() as u64);
         bar.set_style(
-            ProgressStyle::with_template(
-                "{bar:30} {pos}/{len} cases, {msg} [{elapsed_precise}, {eta} left]",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            ProgressStyle::with_template("{bar:30} cases: {msg} [{elapsed_precise}, {eta} left]")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
         let sink = Sink {
             jsonl,
@@ -485,15 +486,15 @@ impl Sink {
                     .get_or_insert(e.context(format!("cannot write {}", path.display())));
             }
         }
-        if !self.json_out {
-            let r = &f.record;
-            self.bar.suspend(|| {
-                for w in &f.warnings {
-                    eprintln!("warning: {}: {w}", r.id);
-                }
+        let (r, json_out) = (&f.record, self.json_out);
+        self.bar.suspend(|| {
+            for w in &f.warnings {
+                eprintln!("warning: {}: {w}", r.id);
+            }
+            if !json_out {
                 print_case(r, &f.text);
-            });
-        }
+            }
+        });
         self.failed += usize::from(f.record.exit_code != 0);
         self.records.push(f.record);
         self.bar.inc(1);
