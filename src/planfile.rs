@@ -2,6 +2,8 @@
 //! reads, the only thing they share besides the world and the robot model. Its JSON form is
 //! these structs as serde writes them, field for field.
 
+pub mod limits;
+
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 

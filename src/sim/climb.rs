@@ -13,7 +13,10 @@
 //! counted, the released gripper expected to stay on its foothold.
 
 use super::scene::{JointLimits, Simulation};
-use super::verify::{StepFrame, VerifyReport, check_start, pose_error, verify_samples};
+use super::verify::{
+    StepFrame, VerifyReport, check_start, plan_rate_violations, pose_error, verify_samples,
+    with_rate_violations,
+};
 use super::{SimConfig, SimError};
 use crate::planfile::{PlanFile, PlanStep, Pose, Sample};
 use crate::robot::Robot;
@@ -411,6 +414,9 @@ pub fn verify_climb<'a>(
             switch_pass = report.pass;
             switches.push(report);
         }
+        // The plan as written is held to the rates, not its first target moved to the
+        // configuration the switch held.
+        let rates = plan_rate_violations(&leg.step.samples, sim.joint_limits(), cfg.accel_limit);
         let report = run.run_leg(
             &mut sim,
             (&leg.step.id, &samples),
@@ -418,6 +424,7 @@ pub fn verify_climb<'a>(
             verdict.as_ref(),
             (index, false),
         )?;
+        let report = with_rate_violations(report, rates);
         run.tell(&ClimbEvent::LegEnd {
             index,
             time: run.time,

@@ -56,6 +56,9 @@ pub struct SimConfig {
     /// step (under 1 mm at the joint speed limits); below rapier's 2 cm default, fewer pairs
     /// that stay apart enter the narrow phase.
     pub prediction_distance: f64,
+    /// The acceleration limit a plan is held to before it runs, rad/s² (every joint; the
+    /// URDF has no field for it). The default is the planner's `--accel-limit` default.
+    pub accel_limit: f64,
 }
 
 impl Default for SimConfig {
@@ -74,6 +77,7 @@ impl Default for SimConfig {
             final_orientation_tol: 1f64.to_radians(),
             solver_iterations: 1,
             prediction_distance: 0.005,
+            accel_limit: 120f64.to_radians(),
         }
     }
 }
@@ -85,6 +89,7 @@ impl SimConfig {
             self.stiffness,
             self.effort_scale,
             self.prediction_distance,
+            self.accel_limit,
         ];
         let non_negative = [
             self.settle_s,

@@ -24,12 +24,13 @@ struct JointSlot {
     friction: f64,
 }
 
-/// A moving joint's URDF name and position limits, radians.
+/// A moving joint's URDF name, position limits (radians) and velocity limit (rad/s).
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointLimits {
     pub name: String,
     pub lower: f64,
     pub upper: f64,
+    pub velocity: f64,
 }
 
 /// A rigid body of the robot (one per non-empty URDF link).
@@ -66,6 +67,10 @@ pub struct Simulation {
     contacts: Vec<Contact>,
     near_misses: Vec<NearMiss>,
     started_events: usize,
+    /// The motors' last position target and feed-forward: the commanded targets limited to
+    /// the URDF velocity limits (see [`Simulation::step`]).
+    motor_q: Vec<f64>,
+    motor_qd: Vec<f64>,
 }
 
 impl Simulation {
@@ -107,6 +112,8 @@ impl Simulation {
         for (j, slot) in self.joints.iter().enumerate() {
             disp[slot.assembly_id] = (q[j] - now[j]) as f32;
         }
+        self.motor_q = q.to_vec();
+        self.motor_qd = vec![0.0; q.len()];
         let (mb, _) = self.multibody_mut();
         mb.apply_displacements(&disp);
         mb.generalized_velocity_mut().fill(0.0);
@@ -138,17 +145,41 @@ impl Simulation {
         Ok(())
     }
 
+    /// The motors honour the URDF velocity limits: the position target moves at most
+    /// `velocity · dt` per step from the last one (from the configuration set by
+    /// [`Self::set_configuration`] at first) and the feed-forward is clamped to ±`velocity`,
+    /// so the physics never executes a motion faster than the robot's joints can make. A
+    /// target within the limit is taken as it is, bit for bit.
+    fn limit_motor_target(&mut self, q_target: &[f64], qd_ff: &[f64]) {
+        let dt = self.cfg.dt;
+        for (j, l) in self.limits.iter().enumerate() {
+            let step = l.velocity * dt;
+            let last = self.motor_q[j];
+            self.motor_q[j] = if (q_target[j] - last).abs() > step {
+                last + step.copysign(q_target[j] - last)
+            } else {
+                q_target[j]
+            };
+            self.motor_qd[j] = qd_ff[j].clamp(-l.velocity, l.velocity);
+        }
+    }
+
     /// One physics step of `dt`: every joint motor driven to `q_target` with velocity
-    /// feed-forward `qd_ff`, acceleration-based stiffness and damping, torque bounded by the
-    /// URDF effort limit. Then reads this step's contacts from the narrow phase.
+    /// feed-forward `qd_ff`, both limited to the URDF velocity limit
+    /// ([`Self::limit_motor_target`]), acceleration-based stiffness and damping, torque
+    /// bounded by the URDF effort limit. Then reads this step's contacts from the narrow
+    /// phase.
     pub fn step(&mut self, q_target: &[f64], qd_ff: &[f64]) -> Result<(), SimError> {
         self.check_len(q_target)?;
         self.check_len(qd_ff)?;
+        self.limit_motor_target(q_target, qd_ff);
         let (k, c) = (self.cfg.stiffness as f32, self.cfg.damping as f32);
         let Simulation {
             pipeline,
             mb_handle,
             joints,
+            motor_q,
+            motor_qd,
             ..
         } = self;
         let (mb, _) = pipeline
@@ -159,7 +190,7 @@ impl Simulation {
             if let Some(link) = mb.link_mut(slot.link_id) {
                 link.joint
                     .data
-                    .set_motor(JointAxis::AngX, q_target[j] as f32, qd_ff[j] as f32, k, c)
+                    .set_motor(JointAxis::AngX, motor_q[j] as f32, motor_qd[j] as f32, k, c)
                     .set_motor_max_force(JointAxis::AngX, slot.effort as f32);
             }
         }

@@ -4,6 +4,7 @@
 use super::contacts::{Contact, NearMiss, Other};
 use super::scene::{JointLimits, Simulation};
 use super::{MAX_STEP_DURATION_S, SimConfig, SimError};
+use crate::planfile::limits::{RateLimits, RateViolation, rate_violations};
 use crate::planfile::{PlanStep, Sample};
 use crate::robot::Robot;
 use crate::world::{Gripper, World};
@@ -137,10 +138,14 @@ pub struct LimitViolation {
 pub struct VerifyReport {
     pub step: String,
     /// No contact, no clearance ≤ 0, no unsafe disagreement, no plan sample outside the joint
-    /// limits, final error within tolerance.
+    /// limits, no joint faster than its velocity or acceleration limit, final error within
+    /// tolerance.
     pub pass: bool,
     pub contacts: Vec<ContactSummary>,
     pub joint_limit_violations: Vec<LimitViolation>,
+    /// The plan's joint velocities and accelerations over their limits, checked before the
+    /// physics runs (`planfile::limits`).
+    pub rate_limit_violations: Vec<RateViolation>,
     pub near_misses: Vec<NearMissSummary>,
     pub near_miss_min_gap_m: Option<f64>,
     /// rapier `CollisionEvent::Started` count (fires at a positive gap: not a contact).
@@ -183,6 +188,32 @@ pub fn plan_target_into(samples: &[Sample], t: f64, q: &mut [f64], qd: &mut [f64
         q[j] = x + u * (y - x);
         qd[j] = (y - x) / h;
     }
+}
+
+/// The plan's rate violations against the joints' URDF velocity limits and the configured
+/// acceleration limit.
+pub fn plan_rate_violations(
+    samples: &[Sample],
+    limits: &[JointLimits],
+    accel_limit: f64,
+) -> Vec<RateViolation> {
+    let names: Vec<String> = limits.iter().map(|l| l.name.clone()).collect();
+    let velocity: Vec<f64> = limits.iter().map(|l| l.velocity).collect();
+    let limits = RateLimits {
+        names: &names,
+        velocity: &velocity,
+        acceleration: accel_limit,
+    };
+    rate_violations(samples, &limits)
+}
+
+/// `report` with the plan's rate violations (found before it ran) in its verdict. A plan over
+/// its rate limits is still executed, by motors that keep the velocity limit, so that the
+/// report also shows what the robot would have done.
+pub fn with_rate_violations(mut report: VerifyReport, rates: Vec<RateViolation>) -> VerifyReport {
+    report.pass &= rates.is_empty();
+    report.rate_limit_violations = rates;
+    report
 }
 
 /// Per joint, the plan's samples outside its limits. The motor targets between samples are
@@ -422,6 +453,7 @@ impl Tally {
             pass,
             contacts,
             joint_limit_violations,
+            rate_limit_violations: Vec::new(),
             near_misses,
             near_miss_min_gap_m,
             collision_events_started: sim.collision_events_started(),
@@ -525,12 +557,14 @@ pub fn verify_step(
         .frame;
     check_start(robot, base, &base_frame, step, cfg)?;
     let mut sim = Simulation::new(robot, world, base, base_foothold, cfg)?;
-    verify_samples(
+    let rates = plan_rate_violations(&step.samples, sim.joint_limits(), cfg.accel_limit);
+    let report = verify_samples(
         &mut sim,
         &step.id,
         &step.samples,
         &target,
         planner_in_collision,
         observer,
-    )
+    )?;
+    Ok(with_rate_violations(report, rates))
 }

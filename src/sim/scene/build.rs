@@ -108,6 +108,8 @@ impl Simulation {
             contacts: Vec::new(),
             near_misses: Vec::new(),
             started_events: 0,
+            motor_q: Vec::new(),
+            motor_qd: Vec::new(),
         };
         sim.settle_multibody()?;
         let zeros = vec![0.0; sim.joints.len()];
@@ -382,6 +384,7 @@ fn motor_joints(
             name: name.clone(),
             lower: joint.lower,
             upper: joint.upper,
+            velocity: joint.velocity,
         });
         multibody = Some(handle);
     }

@@ -1,0 +1,167 @@
+//! A plan held to the robot's rate limits: every joint's velocity against its URDF velocity
+//! limit and its acceleration against the acceleration limit, by finite differences in the
+//! discrete model the planner times its plans in (`plan::timing`, docs/plan-format.md): the
+//! velocity is constant on a segment, `v_i = (q_{i+1} − q_i)/(t_{i+1} − t_i)`, and the
+//! acceleration at sample `i` is the change of velocity over the time between the middles of
+//! its two segments, `a_i = (v_i − v_{i−1}) / ((Δt_{i−1} + Δt_i)/2)`, at rest before the
+//! first sample and after the last.
+
+use super::Sample;
+use serde::Serialize;
+
+/// Relative tolerance of the check: a value counts as over its limit when it exceeds the
+/// limit by more than this fraction. It absorbs the rounding of re-written plans (times
+/// rounded to whole nanoseconds in ROS formats, positions printed in degrees), which moves
+/// the finite differences of a plan timed exactly at its limits by up to ~1e-6 of the limit
+/// at its shortest segments; physically it is nothing (0.006°/s of a 60°/s limit).
+pub const RATE_TOLERANCE: f64 = 1e-4;
+
+/// Which rate of a joint went over its limit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Rate {
+    Velocity,
+    Acceleration,
+}
+
+impl Rate {
+    pub fn name(self) -> &'static str {
+        match self {
+            Rate::Velocity => "velocity",
+            Rate::Acceleration => "acceleration",
+        }
+    }
+}
+
+/// One joint's rate over its limit: where it first goes over and its worst value.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RateViolation {
+    pub joint: String,
+    pub rate: Rate,
+    /// rad/s or rad/s².
+    pub limit: f64,
+    /// The first sample (acceleration) or segment start (velocity) over the limit: its time,
+    /// seconds from the first sample, and the value there (signed).
+    pub first_time: f64,
+    pub first_value: f64,
+    /// The largest magnitude over the plan, and where.
+    pub max_abs_value: f64,
+    pub max_time: f64,
+    /// How many segments (velocity) or samples (acceleration) are over the limit.
+    pub count: usize,
+}
+
+/// The per-joint limits a plan is held to, one entry per joint in plan order.
+pub struct RateLimits<'a> {
+    pub names: &'a [String],
+    /// URDF velocity limits, rad/s.
+    pub velocity: &'a [f64],
+    /// Acceleration limit, rad/s² (the same for every joint).
+    pub acceleration: f64,
+}
+
+/// Every joint's velocity and acceleration violations of `samples` (at most one entry per
+/// joint and rate), in joint order, velocity first. Samples must have one value per joint
+/// and strictly increasing times (as `verify` requires of any plan).
+pub fn rate_violations(samples: &[Sample], limits: &RateLimits) -> Vec<RateViolation> {
+    let t0 = samples.first().map_or(0.0, |s| s.t);
+    // Segment velocities, with a zero-length rest segment on either side.
+    let segments: Vec<(f64, f64)> = samples
+        .windows(2)
+        .map(|w| (w[0].t, w[1].t - w[0].t))
+        .collect();
+    let mut out = Vec::new();
+    for (j, name) in limits.names.iter().enumerate() {
+        let v: Vec<f64> = samples
+            .windows(2)
+            .map(|w| (w[1].q[j] - w[0].q[j]) / (w[1].t - w[0].t))
+            .collect();
+        let velocity = segments.iter().zip(&v).map(|((t, _), v)| (t - t0, *v));
+        let vmax = limits.velocity[j];
+        out.extend(worst(name, Rate::Velocity, vmax, velocity));
+        let accel = (0..samples.len()).filter(|_| samples.len() > 1).map(|i| {
+            let (v_before, dt_before) = if i == 0 {
+                (0.0, 0.0)
+            } else {
+                (v[i - 1], segments[i - 1].1)
+            };
+            let (v_after, dt_after) = match segments.get(i) {
+                Some(s) => (v[i], s.1),
+                None => (0.0, 0.0),
+            };
+            (
+                samples[i].t - t0,
+                (v_after - v_before) / ((dt_before + dt_after) / 2.0),
+            )
+        });
+        out.extend(worst(name, Rate::Acceleration, limits.acceleration, accel));
+    }
+    out
+}
+
+/// The violation summarised from `(time, value)` pairs, if any value is over `limit`.
+fn worst(
+    joint: &str,
+    rate: Rate,
+    limit: f64,
+    values: impl Iterator<Item = (f64, f64)>,
+) -> Option<RateViolation> {
+    let mut found: Option<RateViolation> = None;
+    for (t, x) in values.filter(|(_, x)| x.abs() > limit * (1.0 + RATE_TOLERANCE)) {
+        let v = found.get_or_insert(RateViolation {
+            joint: joint.to_string(),
+            rate,
+            limit,
+            first_time: t,
+            first_value: x,
+            max_abs_value: 0.0,
+            max_time: t,
+            count: 0,
+        });
+        v.count += 1;
+        if x.abs() > v.max_abs_value {
+            v.max_abs_value = x.abs();
+            v.max_time = t;
+        }
+    }
+    found
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn samples(points: &[(f64, f64)]) -> Vec<Sample> {
+        points
+            .iter()
+            .map(|&(t, q)| Sample { t, q: vec![q] })
+            .collect()
+    }
+
+    #[test]
+    fn rest_to_rest_at_the_limits_passes_and_faster_fails() {
+        let names = ["j".to_string()];
+        let limits = RateLimits {
+            names: &names,
+            velocity: &[1.0],
+            acceleration: 2.0,
+        };
+        // 0 → 0.5 → 1 rad in 0.5 s segments: v = 1 rad/s; a = 1/(0.25) = 4 rad/s² at the ends.
+        let s = samples(&[(0.0, 0.0), (0.5, 0.5), (1.0, 1.0)]);
+        let v = rate_violations(&s, &limits);
+        assert_eq!(v.len(), 1);
+        assert_eq!((v[0].rate, v[0].count), (Rate::Acceleration, 2));
+        assert_eq!((v[0].first_time, v[0].first_value), (0.0, 4.0));
+        assert_eq!((v[0].max_abs_value, v[0].max_time), (4.0, 0.0));
+        let loose = RateLimits {
+            acceleration: 4.0,
+            ..limits
+        };
+        assert!(rate_violations(&s, &loose).is_empty());
+        let fast = samples(&[(0.0, 0.0), (0.25, 0.5), (0.5, 1.0)]);
+        let v = rate_violations(&fast, &loose);
+        assert_eq!(v[0].rate, Rate::Velocity);
+        assert_eq!((v[0].first_value, v[0].count), (2.0, 2));
+        assert_eq!(rate_violations(&samples(&[(0.0, 3.0)]), &loose), vec![]);
+    }
+}
