@@ -11,4 +11,5 @@ pub mod planfile;
 pub mod record;
 pub mod robot;
 pub mod sim;
+pub mod trajectory;
 pub mod world;

@@ -8,6 +8,7 @@ mod check;
 mod plan;
 mod recording;
 mod replay;
+mod trajectory;
 mod verify;
 
 use std::path::{Path, PathBuf};
@@ -32,7 +33,7 @@ in a rapier physics world built from the same URDF and checks, at every physics 
 pole and that the planner's collision model agrees with the physics engine.\n\n\
 WORLD is a world TOML file or the name of a built-in world (paper-5d, paper-6d, climb-5d, climb-6d); it \
 defaults to paper-5d.\n\n\
-Exit codes: 0 pass, 1 the check failed (contact, unsafe disagreement, a plan sample outside the joint limits, no plan found, infeasible foothold), \
+Exit codes: 0 pass, 1 the check failed (contact, unsafe disagreement, a plan sample outside the joint limits, a joint faster than its velocity or acceleration limit, no plan found, infeasible foothold), \
 2 bad input or usage.",
     after_help = "Examples:\n  trussclimb check worlds/paper-6d.toml\n  trussclimb plan --step S1 --seed 7 --out plan.json\n  \
 trussclimb verify                      # plan, simulate, record and judge the default world\n  \
@@ -64,6 +65,8 @@ pub enum Command {
         /// Write the plan here (atomically); default: print only the summary.
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
+        #[command(flatten)]
+        export: trajectory::ExportArgs,
         /// Print one JSON document on stdout instead of the human report.
         #[arg(long)]
         json: bool,
@@ -80,6 +83,8 @@ pub enum Command {
         /// Verify this plan file instead of planning.
         #[arg(long, value_name = "FILE")]
         plan: Option<PathBuf>,
+        #[command(flatten)]
+        import: trajectory::ImportArgs,
         #[command(flatten)]
         select: Select,
         #[command(flatten)]
@@ -154,7 +159,8 @@ pub struct PlannerArgs {
     /// Retreat/approach distance along the gripper axis (metres, eq. 5).
     #[arg(long, default_value_t = 0.08)]
     pub retreat: f64,
-    /// Joint acceleration limit (deg/s²).
+    /// Joint acceleration limit (deg/s²): plans are timed within it, and `verify` holds every
+    /// plan to it and to the URDF velocity limits.
     #[arg(long, default_value_t = 120.0)]
     pub accel_limit: f64,
 }
@@ -267,11 +273,13 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             select,
             planner,
             out,
+            export,
             json,
-        } => plan::run(&world, &select, &planner, out.as_deref(), json),
+        } => plan::run(&world, &select, &planner, out.as_deref(), &export, json),
         Command::Verify {
             world,
             plan,
+            import,
             select,
             planner,
             record,
@@ -280,6 +288,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         } => verify::run(
             &world,
             plan.as_deref(),
+            &import,
             &select,
             &planner,
             record.as_deref(),

@@ -8,6 +8,7 @@ use anyhow::{Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
+use super::trajectory::ExportArgs;
 use super::{PlannerArgs, Select, load, print_json, write_atomic};
 use trussclimb::plan::climb;
 use trussclimb::plan::step::OffsetCut;
@@ -200,11 +201,13 @@ pub fn run(
     select: &Select,
     args: &PlannerArgs,
     out: Option<&Path>,
+    export: &ExportArgs,
     json_out: bool,
 ) -> Result<ExitCode> {
     let (world, robot) = load(world)?;
     let opts = args.options()?;
     let sel = requests(&world, select)?;
+    export.check(&sel)?;
     let plans = match plan_all(&world, &robot, &sel, &opts, args.seed) {
         Ok(p) => p,
         Err(e) => {
@@ -217,7 +220,7 @@ pub fn run(
     };
     let file = plan_file(&world, &robot, args.seed, sel.climb.clone(), &plans);
     if let Some(path) = out {
-        write_atomic(path, serde_json::to_string_pretty(&file)?.as_bytes())?;
+        write_atomic(path, &export.bytes(&file)?)?;
     }
     if json_out {
         print_json(

@@ -15,6 +15,7 @@ use serde_json::json;
 
 use super::plan::{plan_all, plan_file, requests};
 use super::recording::Recording;
+use super::trajectory::{ImportArgs, describe, import, rate_violation_line};
 use super::{PlannerArgs, Select, load, number, print_json};
 use trussclimb::collision::{Checker, CoherentChecker, DEFAULT_HEADROOM};
 use trussclimb::planfile::{FORMAT, PlanFile, PlanStep};
@@ -196,6 +197,9 @@ fn print_report(r: &VerifyReport) {
             v.first_time,
             number(v.first_q_rad.to_degrees(), 2)
         );
+    }
+    for v in &r.rate_limit_violations {
+        println!("  {}", rate_violation_line(v));
     }
     let t = &r.tracking;
     println!(
@@ -413,9 +417,11 @@ impl SimProgress {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     world: &Option<String>,
     plan_path: Option<&Path>,
+    import_args: &ImportArgs,
     select: &Select,
     args: &PlannerArgs,
     record: Option<&Path>,
@@ -428,8 +434,15 @@ pub fn run(
     if record_trees && plan_path.is_some() {
         eprintln!("note: --record-trees: a plan file carries no trees; recording the paths only");
     }
+    let mut imported = None;
     let plan = match plan_path {
-        Some(p) => read_plan(p, &robot)?,
+        Some(p) => match import(p, &world, &robot, select, import_args)? {
+            Some((plan, note)) => {
+                imported = Some((p, note));
+                plan
+            }
+            None => read_plan(p, &robot)?,
+        },
         None => {
             let sel = requests(&world, select)?;
             match plan_all(&world, &robot, &sel, &opts, args.seed) {
@@ -462,7 +475,13 @@ pub fn run(
         }
         _ => plan.steps.iter().collect(),
     };
-    let cfg = SimConfig::default();
+    let cfg = SimConfig {
+        accel_limit: opts.accel_limit,
+        ..SimConfig::default()
+    };
+    if let (Some((p, note)), false) = (&imported, json_out) {
+        println!("{}", describe(p, note));
+    }
     let mut reports = Vec::new();
     let default_record = format!(
         "{}.mcap",
@@ -569,6 +588,9 @@ pub fn run(
         "climb": plan.climb, "interrupted": interrupted, "steps": reports});
     if let Some(sw) = &switches {
         summary["switches"] = json!(sw);
+    }
+    if let Some((_, note)) = &imported {
+        summary["import"] = json!(note);
     }
     // The recording holds nothing wall-clock, so equal inputs give byte-identical files.
     let mut recorded_verdict = summary.clone();
