@@ -2,8 +2,13 @@
 //! reads, the only thing they share besides the world and the robot model. Its JSON form is
 //! these structs as serde writes them, field for field.
 
+pub mod limits;
+
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
+
+use crate::robot::Robot;
+use crate::sim::MAX_STEP_DURATION_S;
 
 /// Format tag written into and required from every plan file.
 pub const FORMAT: &str = "trussclimb.plan/1";
@@ -90,5 +95,78 @@ impl Pose {
             Translation3::new(x, y, z),
             UnitQuaternion::from_quaternion(q),
         ))
+    }
+}
+
+/// Why a plan file is not a plan for this robot (bad input).
+#[derive(thiserror::Error, Debug, Clone, PartialEq)]
+#[error("{0}")]
+pub struct PlanFileError(pub String);
+
+impl PlanFile {
+    /// Parses a `trussclimb.plan/1` document and checks it against `robot`: the format tag,
+    /// the robot's name, at least one step, and every step's joints and samples
+    /// ([`PlanStep::check_samples`]).
+    pub fn from_json(text: &str, robot: &Robot) -> Result<PlanFile, PlanFileError> {
+        let plan: PlanFile = serde_json::from_str(text)
+            .map_err(|e| PlanFileError(format!("not a valid {FORMAT} plan: {e}")))?;
+        if plan.format != FORMAT {
+            return Err(PlanFileError(format!(
+                "format \"{}\" is not {FORMAT}",
+                plan.format
+            )));
+        }
+        if plan.robot != robot.name {
+            return Err(PlanFileError(format!(
+                "plan is for robot \"{}\" but the world uses \"{}\"",
+                plan.robot, robot.name
+            )));
+        }
+        if plan.steps.is_empty() {
+            return Err(PlanFileError("the plan has no steps".into()));
+        }
+        for s in &plan.steps {
+            s.check_samples(robot)?;
+        }
+        Ok(plan)
+    }
+}
+
+impl PlanStep {
+    /// The step's joint names are the robot's and its samples finite, timed in increasing
+    /// order, and at most [`MAX_STEP_DURATION_S`] long.
+    pub fn check_samples(&self, robot: &Robot) -> Result<(), PlanFileError> {
+        let bad = |msg: String| Err(PlanFileError(format!("step \"{}\"{msg}", self.id)));
+        let names: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
+        if self.joint_names.iter().map(String::as_str).ne(names.iter().copied()) {
+            return bad(format!(
+                ": joint_names {:?} are not the robot's {:?}",
+                self.joint_names, names
+            ));
+        }
+        let Some(first) = self.samples.first() else {
+            return bad(" has no samples".into());
+        };
+        let mut prev = f64::NEG_INFINITY;
+        for (k, x) in self.samples.iter().enumerate() {
+            if x.q.len() != names.len()
+                || !x.q.iter().all(|v| v.is_finite())
+                || !x.t.is_finite()
+                || x.t <= prev
+            {
+                return bad(format!(
+                    " sample {k}: needs {} finite joint values and a time after the previous one",
+                    names.len()
+                ));
+            }
+            prev = x.t;
+        }
+        let duration = prev - first.t;
+        if duration > MAX_STEP_DURATION_S {
+            return bad(format!(
+                " lasts {duration:.3} s; at most {MAX_STEP_DURATION_S} s are simulated (are the times in seconds?)"
+            ));
+        }
+        Ok(())
     }
 }
