@@ -1,6 +1,4 @@
-//! The MCAP reader of `trussclimb replay`: a summary or a `RecordError`, never a panic.
+//! AFL harness: trussclimb_fuzz::readers::recording (any bytes, never a panic).
 fn main() {
-    afl::fuzz!(|data: &[u8]| {
-        let _ = trussclimb::record::replay_summary_of(data, std::path::Path::new("fuzz.mcap"));
-    });
+    afl::fuzz!(|data: &[u8]| trussclimb_fuzz::readers::recording(data));
 }

@@ -1,8 +1,4 @@
-//! The world TOML reader: any bytes give a world or a `WorldError`, never a panic.
+//! AFL harness: trussclimb_fuzz::readers::world (any bytes, never a panic).
 fn main() {
-    afl::fuzz!(|data: &[u8]| {
-        if let Ok(text) = std::str::from_utf8(data) {
-            let _ = trussclimb::world::World::from_str(text, "fuzz.toml", std::path::Path::new("."));
-        }
-    });
+    afl::fuzz!(|data: &[u8]| trussclimb_fuzz::readers::world(data));
 }
