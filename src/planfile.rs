@@ -138,7 +138,12 @@ impl PlanStep {
     pub fn check_samples(&self, robot: &Robot) -> Result<(), PlanFileError> {
         let bad = |msg: String| Err(PlanFileError(format!("step \"{}\"{msg}", self.id)));
         let names: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
-        if self.joint_names.iter().map(String::as_str).ne(names.iter().copied()) {
+        if self
+            .joint_names
+            .iter()
+            .map(String::as_str)
+            .ne(names.iter().copied())
+        {
             return bad(format!(
                 ": joint_names {:?} are not the robot's {:?}",
                 self.joint_names, names

@@ -184,7 +184,7 @@ impl Cdr<'_> {
         Cdr { data, at: 4 }
     }
     fn take(&mut self, n: usize) -> &[u8] {
-        while (self.at - 4) % n.min(8) != 0 {
+        while !(self.at - 4).is_multiple_of(n.min(8)) {
             self.at += 1;
         }
         self.at += n;
@@ -712,7 +712,10 @@ fn peak_velocity_fraction(step: &PlanStep) -> f64 {
         .windows(2)
         .flat_map(|w| {
             let dt = w[1].t - w[0].t;
-            w[0].q.iter().zip(&w[1].q).map(move |(a, b)| (b - a).abs() / dt)
+            w[0].q
+                .iter()
+                .zip(&w[1].q)
+                .map(move |(a, b)| (b - a).abs() / dt)
         })
         .fold(0.0, f64::max)
         / limit
@@ -743,10 +746,18 @@ fn a_plan_faster_than_the_joints_fails_naming_the_joint() {
             .find(|r| r["rate"] == "velocity")
             .unwrap_or_else(|| panic!("scale {scale}: no velocity violation in {violations:?}"));
         assert!(
-            planned.steps[0].joint_names.iter().any(|j| velocity["joint"] == j.as_str()),
+            planned.steps[0]
+                .joint_names
+                .iter()
+                .any(|j| velocity["joint"] == j.as_str()),
             "scale {scale}: {velocity}"
         );
-        let over = velocity["max_abs_value"].as_f64().unwrap() / velocity["limit"].as_f64().unwrap();
-        assert!((over - peak / scale).abs() < 1e-3 * over, "scale {scale}: {over} vs {}", peak / scale);
+        let over =
+            velocity["max_abs_value"].as_f64().unwrap() / velocity["limit"].as_f64().unwrap();
+        assert!(
+            (over - peak / scale).abs() < 1e-3 * over,
+            "scale {scale}: {over} vs {}",
+            peak / scale
+        );
     }
 }

@@ -211,7 +211,14 @@ fn build_cases(loaded: &[Loaded], args: &VerifyArgs, seeds: &[u64]) -> Result<Ve
     let mut cases = Vec::new();
     for (w, l) in loaded.iter().enumerate() {
         if let Some(path) = &args.plan {
-            let source = verify::plan_source(Some(path), &args.import, &args.select, &l.world, &l.robot, 0)?;
+            let source = verify::plan_source(
+                Some(path),
+                &args.import,
+                &args.select,
+                &l.world,
+                &l.robot,
+                0,
+            )?;
             let name = path.file_name().unwrap_or_default().to_string_lossy();
             let step = args.select.step.as_ref().map(|s| format!("/{s}"));
             cases.push(Case {
@@ -231,7 +238,8 @@ fn build_cases(loaded: &[Loaded], args: &VerifyArgs, seeds: &[u64]) -> Result<Ve
         }
         for (name, select) in targets {
             for &seed in seeds {
-                let source = verify::plan_source(None, &args.import, &select, &l.world, &l.robot, seed)?;
+                let source =
+                    verify::plan_source(None, &args.import, &select, &l.world, &l.robot, seed)?;
                 let weight = match &source {
                     PlanSource::Planned { sel, .. } => sel.reqs.len(),
                     PlanSource::File { .. } => 1,

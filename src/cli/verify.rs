@@ -25,7 +25,6 @@ use super::trajectory::{ImportArgs, describe, import, rate_violation_line};
 use super::{PlannerArgs, Select, load, number, print_json};
 use trussclimb::collision::{Checker, CoherentChecker, DEFAULT_HEADROOM};
 use trussclimb::plan::{PlanError, PlanOptions, StepPlan};
-use trussclimb::trajectory::Import;
 use trussclimb::planfile::{PlanFile, PlanStep, Pose};
 use trussclimb::robot::Robot;
 use trussclimb::sim::climb::{
@@ -33,6 +32,7 @@ use trussclimb::sim::climb::{
 };
 use trussclimb::sim::verify::{StepFrame, VerifyReport, check_start, verify_step};
 use trussclimb::sim::{SimConfig, contacts::Other};
+use trussclimb::trajectory::Import;
 use trussclimb::world::{Gripper, World};
 
 #[derive(Args, Debug, Clone)]
@@ -782,8 +782,13 @@ pub fn run(args: &VerifyArgs) -> Result<ExitCode> {
     };
     let cfg = sim_config(&opts);
     let checked = check(&input, &obtained.plan, &cfg)?;
-    if let (Some(p), PlanSource::File { import: Some(note), .. }, false) =
-        (&args.plan, &source, args.json)
+    if let (
+        Some(p),
+        PlanSource::File {
+            import: Some(note), ..
+        },
+        false,
+    ) = (&args.plan, &source, args.json)
     {
         println!("{}", describe(p, note));
     }

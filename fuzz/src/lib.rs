@@ -1,0 +1,2 @@
+//! The reader each harness of src/bin fuzzes.
+pub mod readers;
