@@ -8,7 +8,11 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
 use crate::robot::Robot;
-use crate::sim::MAX_STEP_DURATION_S;
+
+/// The longest plan step that is simulated (s). Planned steps take seconds; a hand-made one
+/// lasting over an hour is taken for a unit slip (ms written as s), not simulated for hours
+/// (and a time past ~1e19 steps would overflow the step count).
+pub const MAX_STEP_DURATION_S: f64 = 3600.0;
 
 /// Format tag written into and required from every plan file.
 pub const FORMAT: &str = "trussclimb.plan/1";

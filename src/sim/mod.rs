@@ -140,10 +140,7 @@ pub enum SimError {
     Continuity { step: String, jump_rad: f64 },
 }
 
-/// The longest plan step that is simulated (s). Planned steps take seconds; a hand-made one
-/// lasting over an hour is taken for a unit slip (ms written as s), not simulated for hours
-/// (and a time past ~1e19 steps would overflow the step count).
-pub const MAX_STEP_DURATION_S: f64 = 3600.0;
+pub use crate::planfile::MAX_STEP_DURATION_S;
 
 impl Simulation {
     /// The scene of a step: `robot` with `base` on foothold `base_foothold` of `world`, which

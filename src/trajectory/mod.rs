@@ -12,7 +12,7 @@ pub mod json;
 pub mod ros;
 
 use crate::plan::PlanOptions;
-use crate::planfile::{FORMAT, PlanFile, PlanStep, Pose, Sample, Stats};
+use crate::planfile::{FORMAT, MAX_STEP_DURATION_S, PlanFile, PlanStep, Pose, Sample, Stats};
 use crate::robot::Robot;
 use crate::world::{RobotSource, Step, World};
 use nalgebra::{Isometry3, Vector3};
@@ -109,9 +109,6 @@ pub struct Import {
 /// any plan (docs/plan-format.md, "What verify --plan requires", item 5).
 pub const START_POSITION_TOL_M: f64 = 2e-3;
 pub const START_ORIENTATION_TOL_RAD: f64 = std::f64::consts::PI / 180.0;
-
-/// The longest trajectory accepted, seconds (as for a plan file).
-pub const MAX_DURATION_S: f64 = 3600.0;
 
 /// `traj` as a one-step plan of `step` of `world` for `robot`: joints matched by name, times
 /// from the first point, the first point checked to hold the `from` foothold, and segments
@@ -256,9 +253,9 @@ fn samples(traj: &Trajectory, order: &[usize]) -> Result<Vec<Sample>, Trajectory
                 prev.t + first.t
             )));
         }
-        if t > MAX_DURATION_S {
+        if t > MAX_STEP_DURATION_S {
             return Err(bad(format!(
-                "{}: the trajectory lasts {t:.3} s by here; at most {MAX_DURATION_S} s are simulated (are the times in seconds?)",
+                "{}: the trajectory lasts {t:.3} s by here; at most {MAX_STEP_DURATION_S} s are simulated (are the times in seconds?)",
                 p.place
             )));
         }
