@@ -18,6 +18,13 @@ use super::{RecordError, topic};
 /// well under a megabyte.
 const MAX_CHUNK_BYTES: usize = 1 << 30;
 
+/// The largest decompressed size a chunk may claim per compressed byte, above
+/// [`MIN_CHUNK_LIMIT`]. Messages of robotics data compress 3–30×; a claim far above that is a
+/// corrupt header, and the reader would reserve and fill a buffer of the claimed size before
+/// the chunk's CRC could refute it.
+const MAX_COMPRESSION_RATIO: usize = 1000;
+const MIN_CHUNK_LIMIT: usize = 1 << 20;
+
 /// One topic of a recording.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TopicSummary {
@@ -180,8 +187,10 @@ fn for_each_record(
 /// The records in one chunk record's `body`, checked whole before any is returned. mcap's
 /// `ChunkReader` trusts the lengths inside a chunk (a corrupt one aborted the process on a
 /// failed allocation) and checks no CRC, so the chunk is read here as a one-record stream
-/// by mcap's own reader, with its CRC checked first and every length bounded.
+/// by mcap's own reader, with its CRC checked first and every length bounded (the
+/// decompressed size by [`MAX_COMPRESSION_RATIO`] times the compressed one).
 fn records_of_chunk(body: &[u8]) -> Result<Vec<Record<'static>>, String> {
+    uncompressed_records_fit(body)?;
     let mut stream = Vec::with_capacity(9 + body.len());
     stream.push(op::CHUNK);
     stream.extend_from_slice(&(body.len() as u64).to_le_bytes());
@@ -190,7 +199,11 @@ fn records_of_chunk(body: &[u8]) -> Result<Vec<Record<'static>>, String> {
         .with_skip_start_magic(true)
         .with_skip_end_magic(true)
         .with_prevalidate_chunk_crcs(true)
-        .with_record_length_limit(MAX_CHUNK_BYTES);
+        .with_record_length_limit(
+            body.len()
+                .saturating_mul(MAX_COMPRESSION_RATIO)
+                .clamp(MIN_CHUNK_LIMIT, MAX_CHUNK_BYTES),
+        );
     let mut out = Vec::new();
     for_each_record(options, &stream, |opcode, data| {
         let record = mcap::parse_record(opcode, data).map_err(|e| e.to_string())?;
@@ -198,6 +211,86 @@ fn records_of_chunk(body: &[u8]) -> Result<Vec<Record<'static>>, String> {
         Ok(())
     })?;
     Ok(out)
+}
+
+/// One message of an MCAP file, with what its channel says of it.
+pub struct McapMessage<'a> {
+    pub topic: &'a str,
+    /// The schema's name (e.g. `trajectory_msgs/msg/JointTrajectory`); empty without one.
+    pub schema_name: &'a str,
+    pub message_encoding: &'a str,
+    pub data: &'a [u8],
+}
+
+/// Every message of a complete MCAP file (a ROS 2 bag, say), in file order, read with the
+/// bounds of [`replay_summary`]: every record's length within the file, every chunk checked
+/// whole against its CRC before its records are used. A corrupt length is an error, never
+/// an allocation of its size.
+pub fn for_each_message(data: &[u8], mut f: impl FnMut(McapMessage)) -> Result<(), String> {
+    if !data.starts_with(mcap::MAGIC) {
+        return Err("no MCAP magic at the start".into());
+    }
+    let mut schemas: HashMap<u16, String> = HashMap::new();
+    let mut channels: HashMap<u16, (String, u16, String)> = HashMap::new();
+    let mut apply = |record: Record| -> Result<(), String> {
+        match record {
+            Record::Schema { header, .. } => {
+                schemas.insert(header.id, header.name);
+            }
+            Record::Channel(c) => {
+                channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
+            }
+            Record::Message { header, data } => {
+                let (topic, schema_id, encoding) = channels
+                    .get(&header.channel_id)
+                    .ok_or_else(|| format!("message on unknown channel {}", header.channel_id))?;
+                f(McapMessage {
+                    topic,
+                    schema_name: schemas.get(schema_id).map_or("", String::as_str),
+                    message_encoding: encoding,
+                    data: &data,
+                });
+            }
+            _ => {}
+        }
+        Ok(())
+    };
+    let options = LinearReaderOptions::default()
+        .with_emit_chunks(true)
+        .with_validate_data_section_crc(true)
+        .with_validate_summary_section_crc(true)
+        .with_record_length_limit(data.len());
+    for_each_record(options, data, |opcode, body| {
+        if opcode != op::CHUNK {
+            return apply(mcap::parse_record(opcode, body).map_err(|e| e.to_string())?);
+        }
+        records_of_chunk(body)?.into_iter().try_for_each(&mut apply)
+    })
+}
+
+/// In a chunk stored without compression, every record (opcode, u64 length, body) ends
+/// within the chunk. mcap's reader takes a record's length on trust there and subtracts it
+/// from what the chunk has left, which overflows on a corrupt length.
+fn uncompressed_records_fit(body: &[u8]) -> Result<(), String> {
+    let Record::Chunk { header, data } =
+        mcap::parse_record(op::CHUNK, body).map_err(|e| e.to_string())?
+    else {
+        return Err("not a chunk".into());
+    };
+    if !header.compression.is_empty() {
+        return Ok(());
+    }
+    let mut rest: &[u8] = &data;
+    while !rest.is_empty() {
+        let len = rest
+            .get(1..9)
+            .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")));
+        match len {
+            Some(len) if len <= (rest.len() - 9) as u64 => rest = &rest[9 + len as usize..],
+            _ => return Err("a record runs past the end of its uncompressed chunk".into()),
+        }
+    }
+    Ok(())
 }
 
 /// Reads what `path` holds: topics with schema, encodings, counts and time range, metadata,

@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 use std::io::Cursor;
 
 use super::json::{from_message, to_message};
+use crate::record::for_each_message;
 use super::ros::{
     DISPLAY_TRAJECTORY, DisplayTrajectoryHead, JOINT_TRAJECTORY, JointTrajectory,
     joint_trajectory_schema,
@@ -27,25 +28,22 @@ fn message_type(schema: &str) -> Option<&'static str> {
 /// The trajectory of the last message on `topic` (default: the bag's only topic of a
 /// trajectory type).
 pub fn read(bytes: &[u8], topic: Option<&str>) -> Result<Trajectory, TrajectoryError> {
-    let stream = mcap::MessageStream::new(bytes)
-        .map_err(|e| bad(format!("not a readable MCAP file: {e}")))?;
     // Per trajectory topic: its type, how many messages, and the last one's data.
     let mut topics: BTreeMap<String, (&'static str, usize, Vec<u8>)> = BTreeMap::new();
-    for message in stream {
-        let message = message.map_err(|e| bad(format!("not a readable MCAP file: {e}")))?;
-        let channel = &message.channel;
-        let Some(kind) = channel.schema.as_ref().and_then(|s| message_type(&s.name)) else {
-            continue;
+    for_each_message(bytes, |m| {
+        let Some(kind) = message_type(m.schema_name) else {
+            return;
         };
-        if channel.message_encoding != "cdr" {
-            continue;
+        if m.message_encoding != "cdr" {
+            return;
         }
         let e = topics
-            .entry(channel.topic.clone())
+            .entry(m.topic.to_string())
             .or_insert((kind, 0, Vec::new()));
         e.1 += 1;
-        e.2 = message.data.into_owned();
-    }
+        e.2 = m.data.to_vec();
+    })
+    .map_err(|e| bad(format!("not a readable MCAP file: {e}")))?;
     if topics.is_empty() {
         return Err(bad(format!(
             "no CDR message of type {JOINT_TRAJECTORY} or {DISPLAY_TRAJECTORY} in the bag"

@@ -138,7 +138,8 @@ pub fn to_plan(
         robot,
         step,
     )?;
-    let dense = densify(&raw, &grasp);
+    let places: Vec<&str> = traj.points.iter().map(|p| p.place.as_str()).collect();
+    let dense = densify(&raw, &places, &grasp)?;
     let import = Import {
         format: format.name(),
         origin: traj.origin.clone(),
@@ -302,6 +303,11 @@ struct Dense {
     path_length_m: f64,
 }
 
+/// The most samples a trajectory becomes once densified. A planned step has hundreds, an
+/// hour of motion at 60°/s about 216 000; beyond this the points are too far apart to be
+/// one motion (and the samples would not fit in memory).
+pub const MAX_SAMPLES: usize = 1_000_000;
+
 /// Relative slack on the density, so that a plan written and read back (rounded to the
 /// nanosecond, or to degrees and back) is not split over a rounding error.
 const DENSITY_SLACK: f64 = 1e-9;
@@ -310,7 +316,11 @@ const DENSITY_SLACK: f64 = 1e-9;
 /// grasp frame's origin more than its tip step (`PlanOptions`' sample resolution, the one the
 /// planner writes) into `n` equal parts in joint space and in time, `n` doubled until every
 /// part's grasp move is within the step.
-fn densify(raw: &[Sample], grasp: &dyn Fn(&[f64]) -> Vector3<f64>) -> Dense {
+fn densify(
+    raw: &[Sample],
+    places: &[&str],
+    grasp: &dyn Fn(&[f64]) -> Vector3<f64>,
+) -> Result<Dense, TrajectoryError> {
     let opts = PlanOptions::default();
     let (joint_step, tip_step) = (
         opts.sample_joint_step * (1.0 + DENSITY_SLACK),
@@ -324,8 +334,15 @@ fn densify(raw: &[Sample], grasp: &dyn Fn(&[f64]) -> Vector3<f64>) -> Dense {
         path_length_m: 0.0,
     };
     let mut tip_a = grasp(&raw[0].q);
-    for w in raw.windows(2) {
+    for (k, w) in raw.windows(2).enumerate() {
         let (a, b) = (&w[0], &w[1]);
+        let too_many = |n: usize| n > MAX_SAMPLES - out.samples.len();
+        let too_far = || {
+            bad(format!(
+                "{}: the segment to this point is too long to densify: at 1° per joint and 10 mm of the swinging grasp frame the trajectory would exceed {MAX_SAMPLES} samples",
+                places[k + 1]
+            ))
+        };
         let joint =
             a.q.iter()
                 .zip(&b.q)
@@ -340,6 +357,9 @@ fn densify(raw: &[Sample], grasp: &dyn Fn(&[f64]) -> Vector3<f64>) -> Dense {
         };
         let mut n = (joint / joint_step).ceil().max(1.0) as usize;
         let parts = loop {
+            if too_many(n) {
+                return Err(too_far());
+            }
             let parts: Vec<Sample> = (1..n)
                 .map(|k| at(k as f64 / n as f64))
                 .chain([b.clone()])
@@ -354,10 +374,7 @@ fn densify(raw: &[Sample], grasp: &dyn Fn(&[f64]) -> Vector3<f64>) -> Dense {
                     d
                 })
                 .collect();
-            let fits = moves.iter().all(|d| *d <= tip_step);
-            // A grasp frame that jumps within a segment (it cannot, FK is continuous) would
-            // double forever: 2^20 parts of a segment is far below any motion's resolution.
-            if fits || n > 1 << 20 {
+            if moves.iter().all(|d| *d <= tip_step) {
                 out.path_length_m += moves.iter().sum::<f64>();
                 break parts;
             }
@@ -367,5 +384,5 @@ fn densify(raw: &[Sample], grasp: &dyn Fn(&[f64]) -> Vector3<f64>) -> Dense {
         out.samples.extend(parts);
         tip_a = tip_b;
     }
-    out
+    Ok(out)
 }
