@@ -19,7 +19,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use trussclimb::plan::{PlanOptions, SpaceKind};
 use trussclimb::robot::Robot;
-use trussclimb::world::{RobotSource, World};
+use trussclimb::world::World;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -41,7 +41,15 @@ trussclimb verify --plan plan.json --json"
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+    /// A folder searched for the ROS packages of `package://` mesh paths (repeatable; searched
+    /// before ROS_PACKAGE_PATH and the package holding the URDF).
+    #[arg(long, global = true, value_name = "DIR")]
+    pub package_path: Vec<PathBuf>,
 }
+
+/// Where `package://` meshes are searched: `--package-path`, then `ROS_PACKAGE_PATH`. Set
+/// once from the command line before any command loads a world.
+static PACKAGE_PATHS: std::sync::OnceLock<Vec<PathBuf>> = std::sync::OnceLock::new();
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
@@ -214,10 +222,8 @@ impl PlannerArgs {
 pub fn load(world: &Option<String>) -> Result<(World, Robot)> {
     let spec = world.as_deref().unwrap_or(trussclimb::world::DEFAULT_WORLD);
     let w = World::load(spec).map_err(anyhow::Error::new)?;
-    let robot = match &w.robot {
-        RobotSource::Builtin(name) => Robot::builtin(name)?,
-        RobotSource::File(p) => Robot::from_urdf_file(p)?,
-    };
+    let packages = PACKAGE_PATHS.get().map_or(&[][..], Vec::as_slice);
+    let robot = Robot::load(&w.robot, &w.robot_config, packages)?;
     // Once per robot, as part of loading it, not inside the first plan's time (12 ms for
     // Climbot-6D).
     trussclimb::collision::structural::prove_self_pairs(&robot);
@@ -260,6 +266,11 @@ pub fn print_json(v: &serde_json::Value) {
 }
 
 pub fn run(cli: Cli) -> Result<ExitCode> {
+    let ros = std::env::var_os("ROS_PACKAGE_PATH").unwrap_or_default();
+    let mut packages = cli.package_path.clone();
+    packages.extend(std::env::split_paths(&ros).filter(|p| !p.as_os_str().is_empty()));
+    // The first call sets it; `run` runs once per process.
+    let _ = PACKAGE_PATHS.set(packages);
     match cli.command {
         Command::Check { world, json } => check::run(&world, json),
         Command::Plan {

@@ -49,6 +49,10 @@ fn link_geometry(robot: &Robot) -> Vec<LinkGeometry> {
                             length: *length,
                         },
                         Shape::Sphere { radius } => ShapeKind::Sphere { radius: *radius },
+                        Shape::Mesh(m) => ShapeKind::Triangles {
+                            points: m.hull.clone(),
+                            triangles: m.hull_triangles.clone(),
+                        },
                     },
                     origin: *o,
                 })

@@ -19,7 +19,7 @@ pub struct RecordingMeta {
 }
 
 /// A URDF collision shape, in the URDF's own conventions (cylinder axis along z).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum ShapeKind {
     /// Full side lengths.
     Box {
@@ -32,10 +32,16 @@ pub enum ShapeKind {
     Sphere {
         radius: f64,
     },
+    /// A triangle list (a mesh's convex hull, the solid that collides): vertices and
+    /// triangles as indices into them.
+    Triangles {
+        points: Vec<Point3<f64>>,
+        triangles: Vec<[u32; 3]>,
+    },
 }
 
 /// One collision shape of a link, placed by its URDF `<origin>` in the link frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct LinkShape {
     pub kind: ShapeKind,
     pub origin: Isometry3<f64>,

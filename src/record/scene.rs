@@ -2,7 +2,8 @@
 
 use foxglove::schemas::{
     Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3 as FgPoint3, Pose, Quaternion,
-    SceneEntity, SpherePrimitive, Timestamp, Vector3 as FgVector3, line_primitive,
+    SceneEntity, SpherePrimitive, Timestamp, TriangleListPrimitive, Vector3 as FgVector3,
+    line_primitive,
 };
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 
@@ -100,15 +101,15 @@ pub(crate) fn link_entity(link: &LinkGeometry, stamp: Timestamp) -> SceneEntity 
     for shape in &link.shapes {
         let pose = Some(pose(&shape.origin));
         let color = Some(LINK_COLOR);
-        match shape.kind {
+        match &shape.kind {
             ShapeKind::Box { size } => e.cubes.push(CubePrimitive {
                 pose,
-                size: Some(vector(&size)),
+                size: Some(vector(size)),
                 color,
             }),
             ShapeKind::Cylinder { radius, length } => e.cylinders.push(CylinderPrimitive {
                 pose,
-                size: Some(vector(&Vector3::new(2.0 * radius, 2.0 * radius, length))),
+                size: Some(vector(&Vector3::new(2.0 * radius, 2.0 * radius, *length))),
                 bottom_scale: 1.0,
                 top_scale: 1.0,
                 color,
@@ -117,6 +118,20 @@ pub(crate) fn link_entity(link: &LinkGeometry, stamp: Timestamp) -> SceneEntity 
                 pose,
                 size: Some(vector(&Vector3::repeat(2.0 * radius))),
                 color,
+            }),
+            ShapeKind::Triangles { points, triangles } => e.triangles.push(TriangleListPrimitive {
+                pose,
+                points: points
+                    .iter()
+                    .map(|p| FgPoint3 {
+                        x: p.x,
+                        y: p.y,
+                        z: p.z,
+                    })
+                    .collect(),
+                color,
+                colors: Vec::new(),
+                indices: triangles.iter().flatten().copied().collect(),
             }),
         }
     }

@@ -2,8 +2,12 @@
 //! them (conservative: a capsule clear of a pole proves its shapes clear), so that collision
 //! checking reduces to the segment–segment distance of the paper's Algorithm 1.
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use std::sync::Arc;
+
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector2, Vector3};
 use rand::Rng;
+
+use super::mesh::Mesh;
 
 /// A box is split into at most this many capsules along its second-longest edge.
 const MAX_BOX_SPLIT: usize = 2;
@@ -38,14 +42,21 @@ impl Capsule {
         (p - (self.a + ab * t)).norm() - self.radius
     }
 
+    /// The capsule's volume: π r² |b − a| + 4/3 π r³.
+    pub fn volume(&self) -> f64 {
+        let r = self.radius;
+        std::f64::consts::PI * r * r * ((self.b - self.a).norm() + 4.0 / 3.0 * r)
+    }
+
     /// Whether `p` lies in the closed capsule.
     pub fn contains(&self, p: &Point3<f64>) -> bool {
         self.signed_distance(p) <= 0.0
     }
 }
 
-/// A URDF collision primitive in its own frame (URDF conventions: centred at the origin).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A URDF collision shape in its own frame (URDF conventions: primitives centred at the
+/// origin).
+#[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
     /// Half extents along local x, y, z.
     Box {
@@ -59,6 +70,8 @@ pub enum Shape {
     Sphere {
         radius: f64,
     },
+    /// A mesh, scaled; it collides as its convex hull.
+    Mesh(Arc<Mesh>),
 }
 
 /// The largest size or offset (m) a URDF may give: a climbing robot's links are metres at
@@ -117,19 +130,24 @@ pub fn collision_capsules(collision: &urdf_rs::Collision) -> Option<Vec<Capsule>
 ///   radius √((h_v/k)² + h_w²), the half-diagonal of the slab's cross-section. The volume of
 ///   the cylindrical parts, ∝ k·((h_v/k)² + h_w²), is least at k = h_v/h_w, so
 ///   k = round(h_v/h_w), clamped to [1, `MAX_BOX_SPLIT`] to bound the number of pair checks.
+/// - Mesh: [`mesh_capsules`], fitted to its convex hull.
 pub fn bounding_capsules(shape: &Shape, origin: &Isometry3<f64>) -> Vec<Capsule> {
     let local =
         |a: Point3<f64>, b: Point3<f64>, radius: f64| Capsule { a, b, radius }.transformed(origin);
-    match *shape {
-        Shape::Sphere { radius } => vec![local(Point3::origin(), Point3::origin(), radius)],
+    match shape {
+        Shape::Sphere { radius } => vec![local(Point3::origin(), Point3::origin(), *radius)],
         Shape::Cylinder { radius, length } => {
             let h = length / 2.0;
             vec![local(
                 Point3::new(0.0, 0.0, -h),
                 Point3::new(0.0, 0.0, h),
-                radius,
+                *radius,
             )]
         }
+        Shape::Mesh(mesh) => mesh_capsules(mesh)
+            .into_iter()
+            .map(|c| c.transformed(origin))
+            .collect(),
         Shape::Box { half } => {
             let half = half.abs();
             let mut axes = [0, 1, 2];
@@ -157,6 +175,181 @@ pub fn bounding_capsules(shape: &Shape, origin: &Isometry3<f64>) -> Vec<Capsule>
     }
 }
 
+/// Added to a fitted capsule's radius, so that rounding in the fit never leaves a hull
+/// vertex outside (m).
+const FIT_SLACK_M: f64 = 1e-9;
+
+/// Capsules whose union contains a mesh's convex hull H, in the mesh's frame: of the
+/// candidates below, the least total volume. A candidate picks a frame (the mesh's own axes,
+/// or the principal axes of H's vertices), a capsule axis u among its axes, and cuts H into
+/// k ≤ [`MAX_BOX_SPLIT`] equal slabs across another axis v (as a box is cut). Each slab of H
+/// is convex, the hull of H's vertices in it and of the points where H's edges cross the
+/// cutting planes, so the capsule of [`enclosing_capsule`] around those points contains the
+/// slab: the union contains H, and so every mesh vertex.
+pub fn mesh_capsules(mesh: &Mesh) -> Vec<Capsule> {
+    let edges: Vec<(usize, usize)> = mesh
+        .hull_triangles
+        .iter()
+        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+        .map(|(a, b)| (a.min(b) as usize, a.max(b) as usize))
+        .collect();
+    let mut best: Option<(f64, Vec<Capsule>)> = None;
+    for frame in [Matrix3::identity(), principal_axes(&mesh.hull)] {
+        for u in 0..3 {
+            for v in (0..3).filter(|&v| v != u) {
+                for k in 1..=MAX_BOX_SPLIT {
+                    let axis = frame.column(u).into_owned();
+                    let across = frame.column(v).into_owned();
+                    let capsules: Vec<Capsule> = hull_slabs(&mesh.hull, &edges, &across, k)
+                        .iter()
+                        .filter(|slab| !slab.is_empty())
+                        .map(|slab| enclosing_capsule(slab, &axis))
+                        .collect();
+                    let volume: f64 = capsules.iter().map(Capsule::volume).sum();
+                    if best.as_ref().is_none_or(|(v, _)| volume < *v) {
+                        best = Some((volume, capsules));
+                    }
+                }
+            }
+        }
+    }
+    best.map(|(_, c)| c).unwrap_or_default()
+}
+
+/// The eigenvectors of the covariance of `points` (columns): the axes of a long or flat mesh.
+fn principal_axes(points: &[Point3<f64>]) -> Matrix3<f64> {
+    let n = points.len().max(1) as f64;
+    let mean = points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n;
+    let cov = points
+        .iter()
+        .map(|p| (p.coords - mean) * (p.coords - mean).transpose())
+        .sum::<Matrix3<f64>>()
+        / n;
+    cov.symmetric_eigen().eigenvectors
+}
+
+/// The vertices of the k slabs of the convex hull (`points`, its `edges`) between the planes
+/// normal to `across` that cut its extent along it into k equal parts: per slab, the hull's
+/// vertices within it and the points where hull edges cross its two planes.
+fn hull_slabs(
+    points: &[Point3<f64>],
+    edges: &[(usize, usize)],
+    across: &Vector3<f64>,
+    k: usize,
+) -> Vec<Vec<Point3<f64>>> {
+    let s: Vec<f64> = points.iter().map(|p| p.coords.dot(across)).collect();
+    let (lo, hi) = s
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+            (l.min(x), h.max(x))
+        });
+    let cut = |i: usize| lo + (hi - lo) * i as f64 / k as f64;
+    (0..k)
+        .map(|i| {
+            let (a, b) = (cut(i), if i + 1 == k { hi } else { cut(i + 1) });
+            let mut slab: Vec<Point3<f64>> = points
+                .iter()
+                .zip(&s)
+                .filter(|(_, x)| (a..=b).contains(*x))
+                .map(|(p, _)| *p)
+                .collect();
+            for &(p, q) in edges {
+                for plane in [a, b] {
+                    if (s[p] - plane) * (s[q] - plane) < 0.0 {
+                        let t = (plane - s[p]) / (s[q] - s[p]);
+                        slab.push(points[p] + (points[q] - points[p]) * t);
+                    }
+                }
+            }
+            slab
+        })
+        .collect()
+}
+
+/// A capsule along the unit `axis` containing every point: its segment lies on the line
+/// through the centre of the points' smallest enclosing circle in the plane normal to
+/// `axis`, its radius r is their largest distance from that line, and its ends a ≤ b along
+/// the axis are the tightest with every point (t, ρ) (axial position, distance from the
+/// line) within r of [a, b]: b ≥ t − √(r² − ρ²) and a ≤ t + √(r² − ρ²) for all points.
+fn enclosing_capsule(points: &[Point3<f64>], axis: &Vector3<f64>) -> Capsule {
+    let hint = if axis.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = axis.cross(&hint).normalize();
+    let e2 = axis.cross(&e1);
+    let plane: Vec<Vector2<f64>> = points
+        .iter()
+        .map(|p| Vector2::new(p.coords.dot(&e1), p.coords.dot(&e2)))
+        .collect();
+    let centre = smallest_circle_centre(&plane);
+    let rho: Vec<f64> = plane.iter().map(|p| (p - centre).norm()).collect();
+    let radius = rho.iter().fold(0.0_f64, |m, &r| m.max(r));
+    let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (p, r) in points.iter().zip(&rho) {
+        let t = p.coords.dot(axis);
+        let reach = (radius * radius - r * r).max(0.0).sqrt();
+        a = a.min(t + reach);
+        b = b.max(t - reach);
+    }
+    // Every point is within r of any centre in [b, a] when b ≤ a: one point suffices.
+    if b <= a {
+        (a, b) = ((a + b) / 2.0, (a + b) / 2.0);
+    }
+    let on_line = |t: f64| Point3::from(e1 * centre.x + e2 * centre.y + axis * t);
+    Capsule {
+        a: on_line(a),
+        b: on_line(b),
+        radius: radius + FIT_SLACK_M,
+    }
+}
+
+/// The centre of the smallest circle containing `points` (Welzl's incremental algorithm:
+/// a point outside the current circle lies on the boundary of the next). The caller takes
+/// the radius as the largest distance from it, so rounding here costs tightness only.
+fn smallest_circle_centre(points: &[Vector2<f64>]) -> Vector2<f64> {
+    let outside = |c: &Vector2<f64>, r: f64, p: &Vector2<f64>| (p - c).norm() > r * (1.0 + 1e-12);
+    let Some(&first) = points.first() else {
+        return Vector2::zeros();
+    };
+    let (mut c, mut r) = (first, 0.0);
+    for i in 1..points.len() {
+        if !outside(&c, r, &points[i]) {
+            continue;
+        }
+        (c, r) = (points[i], 0.0);
+        for j in 0..i {
+            if !outside(&c, r, &points[j]) {
+                continue;
+            }
+            c = (points[i] + points[j]) / 2.0;
+            r = (points[i] - c).norm();
+            for k in 0..j {
+                if outside(&c, r, &points[k]) {
+                    c = circumcentre(points[i], points[j], points[k]).unwrap_or(c);
+                    r = [points[i], points[j], points[k]]
+                        .iter()
+                        .map(|p| (p - c).norm())
+                        .fold(0.0, f64::max);
+                }
+            }
+        }
+    }
+    c
+}
+
+/// The centre of the circle through three points; `None` when they are collinear.
+fn circumcentre(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>) -> Option<Vector2<f64>> {
+    let (ab, ac) = (b - a, c - a);
+    let d = 2.0 * (ab.x * ac.y - ab.y * ac.x);
+    if d.abs() < 1e-300 {
+        return None;
+    }
+    let (b2, c2) = (ab.norm_squared(), ac.norm_squared());
+    Some(a + Vector2::new(ac.y * b2 - ab.y * c2, ab.x * c2 - ac.x * b2) / d)
+}
+
 /// `n` random points on the surface of `shape` placed by `origin`, with edges and corners
 /// (box) and rims (cylinder) drawn often: a quarter of the free coordinates are snapped to
 /// their bounds. For checking that bounding volumes contain the shape.
@@ -177,6 +370,7 @@ fn sample_local<R: Rng + ?Sized>(shape: &Shape, rng: &mut R) -> Point3<f64> {
         x * h
     };
     match *shape {
+        Shape::Mesh(ref mesh) => mesh.vertices[rng.gen_range(0..mesh.vertices.len())],
         Shape::Sphere { radius } => {
             let v: Vector3<f64> = loop {
                 let v = Vector3::from_fn(|_, _| rng.gen_range(-1.0..=1.0));

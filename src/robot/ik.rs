@@ -114,7 +114,7 @@ fn wrap(a: f64) -> f64 {
 }
 
 impl IkModel {
-    /// Reads the screws off the tree rooted at g1_grasp and checks the structure.
+    /// Reads the screws off the tree rooted at g1's grasp frame and checks the structure.
     pub fn from_tree(
         tree: &RootedTree,
         n_links: usize,
@@ -147,7 +147,7 @@ impl IkModel {
             link = *parent;
         }
         if link != tree.root {
-            return Err("g2_grasp is not connected to g1_grasp".into());
+            return Err("the grasp frames are not connected".into());
         }
         chain.reverse();
         if chain.len() != dof {

@@ -5,19 +5,29 @@
 
 pub mod capsule;
 mod ik;
+pub mod mesh;
 mod tree;
 
-use std::path::Path;
-use std::sync::OnceLock;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, OnceLock};
 
-use nalgebra::{Isometry3, Matrix3, Point3, Unit, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Unit, UnitQuaternion, Vector3};
 
 pub use ik::{IkSolutions, MAX_DOF};
 pub use tree::{RerootedUrdf, TreeChain};
 use tree::{RootedTree, TreeJoint};
 
-use crate::world::Gripper;
+use crate::world::{Gripper, RobotConfig, RobotSource};
 use capsule::{Capsule, Shape};
+use mesh::MeshPaths;
+
+/// How a URDF is read beyond its text: the world's grasp frames and held joints, and where
+/// its meshes are found.
+#[derive(Clone, Debug, Default)]
+pub struct LoadOptions {
+    pub config: RobotConfig,
+    pub meshes: MeshPaths,
+}
 
 /// The built-in robot models, embedded in the binary.
 pub const BUILTIN: &[(&str, &str)] = &[
@@ -96,14 +106,20 @@ impl Dims {
 pub struct Robot {
     pub name: String,
     pub kind: RobotKind,
+    /// The URDF as loaded, with the held joints made fixed at their positions.
     pub urdf: urdf_rs::Robot,
+    /// The URDF text as given.
     pub urdf_text: String,
+    /// The climbing joints: the revolute joints on the path between the grasp frames, in
+    /// URDF order (the plan's joints).
     pub joints: Vec<JointInfo>,
+    /// The joints off that path, held rigid: name and position (rad or m).
+    pub held: Vec<(String, f64)>,
     pub links: Vec<LinkInfo>,
     pub dims: Dims,
-    /// Indices of the grasp links `g1_grasp`, `g2_grasp`.
+    /// Indices of the grasp links of g1 and g2.
     grasp_links: [usize; 2],
-    /// The tree rooted at g1_grasp and at g2_grasp.
+    /// The tree rooted at g1's grasp link and at g2's.
     trees: [RootedTree; 2],
     /// The swinging grasp link's chain in each tree.
     swing_chains: [TreeChain; 2],
@@ -178,9 +194,9 @@ fn check_visual(visual: &urdf_rs::Visual) -> Result<(), String> {
     check_origin(&visual.origin).map(|_| ())
 }
 
-/// A URDF link checked and with its collision shapes and their bounding capsules; an error
-/// names the link.
-fn link_info(l: &urdf_rs::Link) -> Result<LinkInfo, String> {
+/// A URDF link checked and with its collision shapes (meshes read through `meshes`) and their
+/// bounding capsules; an error names the link (and the mesh file).
+fn link_info(l: &urdf_rs::Link, meshes: &MeshPaths) -> Result<LinkInfo, String> {
     let mut shapes = Vec::new();
     let mut capsules = Vec::new();
     check_inertial(&l.inertial)
@@ -189,13 +205,22 @@ fn link_info(l: &urdf_rs::Link) -> Result<LinkInfo, String> {
     for c in &l.collision {
         let origin =
             check_origin(&c.origin).map_err(|m| format!("link \"{}\": collision {m}", l.name))?;
-        let shape = capsule::shape_from_urdf(&c.geometry).ok_or_else(|| {
-            format!(
-                "link \"{}\": collision geometry must be a box, cylinder or sphere with finite sizes from 0 to {} m",
-                l.name,
-                capsule::MAX_URDF_LENGTH_M
-            )
-        })?;
+        let shape = match &c.geometry {
+            urdf_rs::Geometry::Mesh { filename, scale } => {
+                let scale = scale.map_or([1.0; 3], |s| s.0);
+                let m = mesh::load(filename, scale, meshes).map_err(|m| {
+                    format!("link \"{}\": collision mesh \"{filename}\": {m}", l.name)
+                })?;
+                Shape::Mesh(Arc::new(m))
+            }
+            geometry => capsule::shape_from_urdf(geometry).ok_or_else(|| {
+                format!(
+                    "link \"{}\": collision geometry must be a box, cylinder, sphere or mesh with finite sizes from 0 to {} m",
+                    l.name,
+                    capsule::MAX_URDF_LENGTH_M
+                )
+            })?,
+        };
         capsules.extend(capsule::bounding_capsules(&shape, &origin));
         shapes.push((shape, origin));
     }
@@ -205,6 +230,194 @@ fn link_info(l: &urdf_rs::Link) -> Result<LinkInfo, String> {
         capsules,
         group: 0,
     })
+}
+
+/// The URDF's links and joints as an undirected graph, checked to be one tree.
+struct LinkGraph {
+    /// Per URDF joint, its (parent, child) link indices.
+    ends: Vec<(usize, usize)>,
+    n_links: usize,
+}
+
+impl LinkGraph {
+    fn new(urdf: &urdf_rs::Robot) -> Result<LinkGraph, String> {
+        let link_index = |name: &str| urdf.links.iter().position(|l| l.name == name);
+        let ends = urdf
+            .joints
+            .iter()
+            .map(|j| {
+                let end = |what: &str, name: &str| {
+                    link_index(name).ok_or_else(|| {
+                        format!("joint \"{}\": unknown {what} link \"{name}\"", j.name)
+                    })
+                };
+                Ok((end("parent", &j.parent.link)?, end("child", &j.child.link)?))
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        let n_links = urdf.links.len();
+        if ends.len() + 1 != n_links {
+            return Err(format!(
+                "{n_links} links and {} joints do not form a tree",
+                ends.len()
+            ));
+        }
+        let graph = LinkGraph { ends, n_links };
+        if graph.path_joints(0).iter().any(Option::is_none) {
+            return Err("the links are not connected into one tree".into());
+        }
+        Ok(graph)
+    }
+
+    /// Per link, the joints on the path from `from` to it (`None` where it is not reached).
+    fn path_joints(&self, from: usize) -> Vec<Option<Vec<usize>>> {
+        let mut paths = vec![None; self.n_links];
+        paths[from] = Some(Vec::new());
+        let mut queue = std::collections::VecDeque::from([from]);
+        while let Some(link) = queue.pop_front() {
+            for (j, &(p, c)) in self.ends.iter().enumerate() {
+                let next = if p == link {
+                    c
+                } else if c == link {
+                    p
+                } else {
+                    continue;
+                };
+                if paths[next].is_none() {
+                    let mut path = paths[link].clone().unwrap_or_default();
+                    path.push(j);
+                    paths[next] = Some(path);
+                    queue.push_back(next);
+                }
+            }
+        }
+        paths
+    }
+}
+
+/// The grasp links the world names, by index.
+fn grasp_links(urdf: &urdf_rs::Robot, frames: &[String; 2]) -> Result<[usize; 2], String> {
+    let find = |name: &String| {
+        urdf.links
+            .iter()
+            .position(|l| &l.name == name)
+            .ok_or_else(|| format!("no link \"{name}\" (a grasp frame)"))
+    };
+    Ok([find(&frames[0])?, find(&frames[1])?])
+}
+
+/// Turns every moving joint off the path between the grasp links into a fixed joint at its
+/// held position: origin · R(axis, θ) for a revolute or continuous joint, origin ·
+/// T(d · axis) for a prismatic one, so the planner's chain and the physics both see it
+/// rigid. The position is the world's `hold` (degrees or metres), else 0 clamped into the
+/// joint's limits. Returns the held joints with their positions (rad or m). An error names
+/// the joint: a `hold` of an unknown, fixed or climbing joint, one outside the limits, a
+/// floating or planar joint off the path.
+fn hold_joints_off_path(
+    urdf: &mut urdf_rs::Robot,
+    graph: &LinkGraph,
+    grasp: [usize; 2],
+    hold: &[(String, f64)],
+) -> Result<Vec<(String, f64)>, String> {
+    let on_path = graph.path_joints(grasp[0])[grasp[1]]
+        .clone()
+        .unwrap_or_default();
+    for (name, _) in hold {
+        let j = urdf.joints.iter().position(|j| &j.name == name);
+        let problem = match j {
+            None => Some("is not a joint of the URDF"),
+            Some(j) if on_path.contains(&j) => {
+                Some("is on the path between the grasp frames (a climbing joint)")
+            }
+            Some(j) if urdf.joints[j].joint_type == urdf_rs::JointType::Fixed => {
+                Some("is a fixed joint")
+            }
+            Some(_) => None,
+        };
+        if let Some(problem) = problem {
+            return Err(format!("[robot] hold: joint \"{name}\" {problem}"));
+        }
+    }
+    let mut held = Vec::new();
+    for (j, joint) in urdf.joints.iter_mut().enumerate() {
+        if on_path.contains(&j) || joint.joint_type == urdf_rs::JointType::Fixed {
+            continue;
+        }
+        let given = hold.iter().find(|(n, _)| n == &joint.name).map(|h| h.1);
+        let value =
+            hold_joint(joint, given).map_err(|m| format!("joint \"{}\": {m}", joint.name))?;
+        held.push((joint.name.clone(), value));
+    }
+    Ok(held)
+}
+
+/// [`hold_joints_off_path`] for one joint: its position in URDF units, the joint made fixed.
+fn hold_joint(joint: &mut urdf_rs::Joint, given: Option<f64>) -> Result<f64, String> {
+    use urdf_rs::JointType as T;
+    let a = Vector3::from(joint.axis.xyz.0);
+    let axis = Unit::try_new(a, 1e-9)
+        .filter(|_| a.iter().all(|v| v.is_finite()))
+        .ok_or("axis is zero or not finite")?;
+    let (lower, upper) = (joint.limit.lower, joint.limit.upper);
+    let limited = match joint.joint_type {
+        T::Revolute | T::Prismatic => true,
+        T::Continuous => false,
+        ref other => {
+            return Err(format!(
+                "type {other:?} off the climbing path cannot be held"
+            ));
+        }
+    };
+    if limited && !(lower.is_finite() && upper.is_finite() && lower <= upper) {
+        return Err("needs finite limits with lower <= upper to be held".into());
+    }
+    let value = match (given, &joint.joint_type) {
+        (Some(v), T::Prismatic) => v,
+        (Some(v), _) => v.to_radians(),
+        (None, _) if limited => 0.0_f64.clamp(lower, upper),
+        (None, _) => 0.0,
+    };
+    if limited && !(lower..=upper).contains(&value) {
+        return Err(format!(
+            "held at {value} outside its limits [{lower}, {upper}] (URDF units)"
+        ));
+    }
+    let motion = match joint.joint_type {
+        T::Prismatic => {
+            Isometry3::from_parts((axis.into_inner() * value).into(), Default::default())
+        }
+        _ => Isometry3::from_parts(
+            Default::default(),
+            UnitQuaternion::from_axis_angle(&axis, value),
+        ),
+    };
+    let origin = check_origin(&joint.origin)?;
+    joint.origin = tree::isometry_to_urdf_pose(&(origin * motion));
+    joint.joint_type = T::Fixed;
+    Ok(value)
+}
+
+/// Every URDF joint as the link tree needs it, and the actuated (revolute) ones with their
+/// limits, in URDF order; an error names the joint.
+fn tree_joints(
+    urdf: &urdf_rs::Robot,
+    graph: &LinkGraph,
+) -> Result<(Vec<JointInfo>, Vec<TreeJoint>), String> {
+    let mut joints = Vec::new();
+    let mut tree_joints = Vec::new();
+    for (j, &(parent, child)) in urdf.joints.iter().zip(&graph.ends) {
+        let origin = check_origin(&j.origin).map_err(|m| format!("joint \"{}\": {m}", j.name))?;
+        let actuated = actuated_joint(j, parent, child)?.map(|Actuated { info, axis }| {
+            joints.push(info);
+            (joints.len() - 1, axis)
+        });
+        tree_joints.push(TreeJoint {
+            parent,
+            child,
+            origin,
+            actuated,
+        });
+    }
+    Ok((joints, tree_joints))
 }
 
 /// A revolute joint as an actuated joint with its unit axis (`None` for a fixed joint),
@@ -222,7 +435,7 @@ fn actuated_joint(
         urdf_rs::JointType::Revolute => {}
         ref other => {
             return Err(format!(
-                "joint \"{}\": type {other:?} is not supported (revolute or fixed only)",
+                "joint \"{}\": type {other:?} between the grasp frames is not supported (the climbing joints are revolute)",
                 j.name
             ));
         }
@@ -308,87 +521,92 @@ fn rigid_groups(links: &mut [LinkInfo], tree_joints: &[TreeJoint]) -> Vec<(usize
 impl Robot {
     /// A built-in model by name (`climbot5d`, `climbot6d`).
     pub fn builtin(name: &str) -> Result<Robot, RobotError> {
+        Robot::builtin_with(name, &LoadOptions::default())
+    }
+
+    fn builtin_with(name: &str, options: &LoadOptions) -> Result<Robot, RobotError> {
         let (_, text) = BUILTIN
             .iter()
             .find(|(n, _)| *n == name)
             .ok_or_else(|| RobotError::UnknownBuiltin(name.into()))?;
-        Robot::from_urdf_str(text, &format!("urdf/{name}.urdf"))
+        Robot::from_urdf(text, &format!("urdf/{name}.urdf"), options)
     }
 
-    /// A model from a URDF file.
+    /// The robot a world names, with its `[robot]` grasp frames and held joints;
+    /// `package_paths` are searched for `package://` meshes.
+    pub fn load(
+        source: &RobotSource,
+        config: &RobotConfig,
+        package_paths: &[PathBuf],
+    ) -> Result<Robot, RobotError> {
+        let mut options = LoadOptions {
+            config: config.clone(),
+            meshes: MeshPaths {
+                urdf_dir: None,
+                package_paths: package_paths.to_vec(),
+            },
+        };
+        match source {
+            RobotSource::Builtin(name) => Robot::builtin_with(name, &options),
+            RobotSource::File(path) => {
+                options.meshes.urdf_dir = path.parent().map(Path::to_path_buf);
+                Robot::from_urdf_file_with(path, &options)
+            }
+        }
+    }
+
+    /// A model from a URDF file (default grasp frames; meshes relative to the file or in the
+    /// package holding it).
     pub fn from_urdf_file(path: &Path) -> Result<Robot, RobotError> {
+        let options = LoadOptions {
+            meshes: MeshPaths {
+                urdf_dir: path.parent().map(Path::to_path_buf),
+                package_paths: Vec::new(),
+            },
+            ..LoadOptions::default()
+        };
+        Robot::from_urdf_file_with(path, &options)
+    }
+
+    fn from_urdf_file_with(path: &Path, options: &LoadOptions) -> Result<Robot, RobotError> {
         let text = std::fs::read_to_string(path).map_err(|e| RobotError::Read {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;
-        Robot::from_urdf_str(&text, &path.display().to_string())
+        Robot::from_urdf(&text, &path.display().to_string(), options)
     }
 
-    /// A model from URDF text; `path` only names it in errors.
+    /// A model from URDF text with the default grasp frames; `path` only names it in errors.
     pub fn from_urdf_str(text: &str, path: &str) -> Result<Robot, RobotError> {
+        Robot::from_urdf(text, path, &LoadOptions::default())
+    }
+
+    /// A model from URDF text, in stages: parse; the link graph (one tree); the grasp links;
+    /// the joints off the path between them held rigid; links with their shapes and capsules;
+    /// the climbing joints; the trees rooted at each grasp link, rigid groups and the IK.
+    pub fn from_urdf(text: &str, path: &str, options: &LoadOptions) -> Result<Robot, RobotError> {
         let model_err = |message: String| RobotError::Model {
             path: path.into(),
             message,
         };
-        let urdf = urdf_rs::read_from_string(text).map_err(|e| RobotError::Read {
+        let mut urdf = urdf_rs::read_from_string(text).map_err(|e| RobotError::Read {
             path: path.into(),
             message: e.to_string(),
         })?;
-        let link_index = |name: &str| urdf.links.iter().position(|l| l.name == name);
+        let graph = LinkGraph::new(&urdf).map_err(model_err)?;
+        let [g1, g2] = grasp_links(&urdf, &options.config.grasp_frames).map_err(model_err)?;
+        let held = hold_joints_off_path(&mut urdf, &graph, [g1, g2], &options.config.hold)
+            .map_err(model_err)?;
         let mut links = urdf
             .links
             .iter()
-            .map(|l| link_info(l).map_err(model_err))
+            .map(|l| link_info(l, &options.meshes).map_err(model_err))
             .collect::<Result<Vec<_>, _>>()?;
-        let mut joints = Vec::new();
-        let mut tree_joints = Vec::new();
-        for j in &urdf.joints {
-            let parent = link_index(&j.parent.link).ok_or_else(|| {
-                model_err(format!(
-                    "joint \"{}\": unknown parent link \"{}\"",
-                    j.name, j.parent.link
-                ))
-            })?;
-            let child = link_index(&j.child.link).ok_or_else(|| {
-                model_err(format!(
-                    "joint \"{}\": unknown child link \"{}\"",
-                    j.name, j.child.link
-                ))
-            })?;
-            let origin = check_origin(&j.origin)
-                .map_err(|m| model_err(format!("joint \"{}\": {m}", j.name)))?;
-            let actuated = match actuated_joint(j, parent, child).map_err(model_err)? {
-                None => None,
-                Some(Actuated { info, axis }) => {
-                    joints.push(info);
-                    Some((joints.len() - 1, axis))
-                }
-            };
-            tree_joints.push(TreeJoint {
-                parent,
-                child,
-                origin,
-                actuated,
-            });
-        }
-        if tree_joints.len() + 1 != links.len() {
-            return Err(model_err(format!(
-                "{} links and {} joints do not form a tree",
-                links.len(),
-                tree_joints.len()
-            )));
-        }
-        let g1 = link_index("g1_grasp").ok_or_else(|| model_err("no link \"g1_grasp\"".into()))?;
-        let g2 = link_index("g2_grasp").ok_or_else(|| model_err("no link \"g2_grasp\"".into()))?;
+        let (joints, tree_joints) = tree_joints(&urdf, &graph).map_err(model_err)?;
         let trees = [
             RootedTree::new(links.len(), &tree_joints, g1),
             RootedTree::new(links.len(), &tree_joints, g2),
         ];
-        if trees[0].order.len() + 1 != links.len() {
-            return Err(model_err(
-                "the links are not connected into one tree".into(),
-            ));
-        }
         let adjacent_groups = rigid_groups(&mut links, &tree_joints);
         let ik = ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2).map_err(|e| {
             // Name the joint the model refers to by index.
@@ -397,16 +615,15 @@ impl Robot {
             });
             model_err(named)
         })?;
-        let kind = ik.kind;
-        let dims = ik.dims;
         Ok(Robot {
             name: urdf.name.clone(),
-            kind,
+            kind: ik.kind,
+            dims: ik.dims,
             urdf,
             urdf_text: text.to_string(),
             joints,
+            held,
             links,
-            dims,
             grasp_links: [g1, g2],
             swing_chains: [trees[0].chain(g2), trees[1].chain(g1)],
             trees,

@@ -60,7 +60,8 @@ impl Gripper {
         }
     }
 
-    /// The URDF frame at the grasp centre of this gripper.
+    /// The default URDF frame at the grasp centre of this gripper (a world may name others,
+    /// see [`RobotConfig`]).
     pub fn grasp_link(self) -> &'static str {
         match self {
             Gripper::G1 => "g1_grasp",
@@ -175,11 +176,33 @@ pub enum RobotSource {
     File(PathBuf),
 }
 
+/// The world's `[robot]` settings beyond the model: which URDF links are the grasp frames
+/// of g1 and g2, and where the joints off the path between them are held.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotConfig {
+    /// The grasp frames of g1 and g2 (default `g1_grasp`, `g2_grasp`).
+    pub grasp_frames: [String; 2],
+    /// Held joints and their positions as written: degrees for a revolute or continuous
+    /// joint, metres for a prismatic one. Joints not named are held at their default.
+    pub hold: Vec<(String, f64)>,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        RobotConfig {
+            grasp_frames: [Gripper::G1, Gripper::G2].map(|g| g.grasp_link().to_string()),
+            hold: Vec::new(),
+        }
+    }
+}
+
 /// A loaded, validated world.
 #[derive(Debug, Clone)]
 pub struct World {
     pub name: String,
     pub robot: RobotSource,
+    /// The `[robot]` table's grasp frames and held joints (defaults for `robot = "…"`).
+    pub robot_config: RobotConfig,
     pub poles: Vec<Pole>,
     pub footholds: Vec<Foothold>,
     pub steps: Vec<Step>,

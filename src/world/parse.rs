@@ -2,8 +2,8 @@
 //! each error maps to its 1-based line and names its item.
 
 use super::{
-    Climb, ClimbStep, Foothold, Gripper, Pole, PoleShape, RobotSource, Step, World, WorldError,
-    grasp_frame,
+    Climb, ClimbStep, Foothold, Gripper, Pole, PoleShape, RobotConfig, RobotSource, Step, World,
+    WorldError, grasp_frame,
 };
 use nalgebra::{Point3, Unit, Vector3};
 use serde::Deserialize;
@@ -16,7 +16,8 @@ use toml::Spanned;
 #[serde(deny_unknown_fields)]
 struct RawWorld {
     name: Spanned<String>,
-    robot: Spanned<String>,
+    /// A model name or path, or a `[robot]` table ([`RawRobotTable`]).
+    robot: Spanned<toml::Value>,
     #[serde(default)]
     poles: Vec<Spanned<RawPole>>,
     #[serde(default)]
@@ -25,6 +26,17 @@ struct RawWorld {
     steps: Vec<Spanned<RawStep>>,
     #[serde(default)]
     climbs: Vec<Spanned<RawClimb>>,
+}
+
+/// The `[robot]` table. Read from a `toml::Value`, so without spans: its errors name the
+/// table's line.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRobotTable {
+    model: String,
+    grasp_frames: Option<[String; 2]>,
+    #[serde(default)]
+    hold: std::collections::BTreeMap<String, f64>,
 }
 
 #[derive(Deserialize)]
@@ -181,7 +193,7 @@ pub(super) fn parse(text: &str, path: &str, base_dir: &Path) -> Result<World, Wo
         }
     };
 
-    let robot = robot_source(&src, &raw.robot, base_dir)?;
+    let (robot, robot_config) = robot_table(&src, &raw.robot, base_dir)?;
     let poles = poles(&src, &raw.poles)?;
     let footholds = footholds(&src, &raw.footholds, &poles)?;
     let index = FootholdIndex::new(&footholds);
@@ -190,6 +202,7 @@ pub(super) fn parse(text: &str, path: &str, base_dir: &Path) -> Result<World, Wo
     Ok(World {
         name: raw.name.into_inner(),
         robot,
+        robot_config,
         poles,
         footholds,
         steps,
@@ -199,18 +212,71 @@ pub(super) fn parse(text: &str, path: &str, base_dir: &Path) -> Result<World, Wo
     })
 }
 
+/// `robot = "…"` or the `[robot]` table: the model and its grasp frames and held joints.
+fn robot_table(
+    src: &Source,
+    robot: &Spanned<toml::Value>,
+    base_dir: &Path,
+) -> Result<(RobotSource, RobotConfig), WorldError> {
+    let error = |message: String| src.error(robot.span(), "world", message);
+    let table: RawRobotTable = match robot.get_ref() {
+        toml::Value::String(model) => RawRobotTable {
+            model: model.clone(),
+            grasp_frames: None,
+            hold: Default::default(),
+        },
+        toml::Value::Table(t) => {
+            toml::Value::Table(t.clone())
+                .try_into()
+                .map_err(|e: toml::de::Error| {
+                    let message = e.message().trim().replace('\n', "; ");
+                    let message = message.replace("unknown field", "unknown key");
+                    error(format!(
+                        "[robot]: {}",
+                        message.replace("missing field", "missing key")
+                    ))
+                })?
+        }
+        other => {
+            return Err(error(format!(
+                "robot must be a model name or path, or a [robot] table (got a {})",
+                other.type_str()
+            )));
+        }
+    };
+    let source = robot_source(src, robot.span(), &table.model, base_dir)?;
+    let mut config = RobotConfig::default();
+    if let Some(frames) = table.grasp_frames {
+        if frames[0] == frames[1] || frames.iter().any(String::is_empty) {
+            return Err(error(format!(
+                "[robot]: grasp_frames must name two different links (got {frames:?})"
+            )));
+        }
+        config.grasp_frames = frames;
+    }
+    for (joint, value) in table.hold {
+        if !value.is_finite() {
+            return Err(error(format!(
+                "[robot]: hold {joint} = {value} is not finite"
+            )));
+        }
+        config.hold.push((joint, value));
+    }
+    Ok((source, config))
+}
+
 fn robot_source(
     src: &Source,
-    robot: &Spanned<String>,
+    span: Range<usize>,
+    name: &String,
     base_dir: &Path,
 ) -> Result<RobotSource, WorldError> {
-    let name = robot.get_ref();
     if name == "climbot5d" || name == "climbot6d" {
         return Ok(RobotSource::Builtin(name.clone()));
     }
     if !name.ends_with(".urdf") {
         return Err(src.error(
-            robot.span(),
+            span,
             "world",
             format!(
                 "robot {name:?} is unknown (expected \"climbot5d\", \"climbot6d\" or a path ending in .urdf)"
@@ -220,7 +286,7 @@ fn robot_source(
     let file = base_dir.join(name);
     if !file.is_file() {
         return Err(src.error(
-            robot.span(),
+            span,
             "world",
             format!(
                 "robot file {name:?} does not exist (looked for {})",

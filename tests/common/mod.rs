@@ -4,7 +4,7 @@
 
 use nalgebra::{Isometry3, Vector3};
 use parry3d_f64::math::{Pose as PPose, Rotation as PRot, Vector as PVec};
-use parry3d_f64::shape::{Ball, Cuboid, Cylinder, Shape as PShape};
+use parry3d_f64::shape::{Ball, ConvexPolyhedron, Cuboid, Cylinder, Shape as PShape};
 use trussclimb::robot::Robot;
 use trussclimb::robot::capsule::Shape;
 use trussclimb::world::{Pole, PoleShape, World};
@@ -18,13 +18,10 @@ pub fn random_q(robot: &Robot, rng: &mut impl rand::Rng) -> Vec<f64> {
         .collect()
 }
 
-/// A world (built-in name or path) with its robot.
+/// A world (built-in name or path) with its robot, its `[robot]` settings applied.
 pub fn load(name: &str) -> (World, Robot) {
     let w = World::load(name).unwrap();
-    let r = match &w.robot {
-        trussclimb::world::RobotSource::Builtin(n) => Robot::builtin(n).unwrap(),
-        trussclimb::world::RobotSource::File(p) => Robot::from_urdf_file(p).unwrap(),
-    };
+    let r = Robot::load(&w.robot, &w.robot_config, &[]).unwrap();
     (w, r)
 }
 
@@ -69,7 +66,8 @@ pub fn to_ppose(iso: &Isometry3<f64>) -> PPose {
 }
 
 /// URDF collision shapes in parry form: (link, shape, pose in the link frame). URDF cylinders
-/// run along z, parry's along y.
+/// run along z, parry's along y; a mesh is the convex hull of its vertices (parry's own hull
+/// of the file's vertices, not the one the robot module computed), as the physics has it.
 pub fn robot_shapes(r: &Robot) -> Vec<(usize, Box<dyn PShape>, Isometry3<f64>)> {
     let y_to_z = Isometry3::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
     let mut out: Vec<(usize, Box<dyn PShape>, Isometry3<f64>)> = Vec::new();
@@ -83,6 +81,15 @@ pub fn robot_shapes(r: &Robot) -> Vec<(usize, Box<dyn PShape>, Isometry3<f64>)> 
                     (Box::new(Cylinder::new(length / 2.0, *radius)), o * y_to_z)
                 }
                 Shape::Sphere { radius } => (Box::new(Ball::new(*radius)), *o),
+                Shape::Mesh(mesh) => {
+                    let points: Vec<PVec> = mesh
+                        .vertices
+                        .iter()
+                        .map(|p| PVec::new(p.x, p.y, p.z))
+                        .collect();
+                    let hull = ConvexPolyhedron::from_convex_hull(&points).expect("a solid mesh");
+                    (Box::new(hull), *o)
+                }
             };
             out.push((i, shape, pose));
         }

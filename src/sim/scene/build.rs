@@ -9,6 +9,7 @@ use super::super::convert::to_pose;
 use super::super::inertia::mass_properties;
 use super::super::{SimConfig, SimError};
 use super::{BodySlot, JointLimits, JointSlot, Simulation};
+use crate::robot::capsule::Shape;
 use crate::robot::{RerootedUrdf, Robot};
 use crate::world::{Gripper, Pole, PoleShape};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -195,6 +196,7 @@ fn insert_robot(
         &handles.links,
         loaded.body_links,
         robot,
+        model,
         base_link,
     )?;
     let joint_handles: Vec<_> = handles.joints.iter().map(|j| j.joint).collect();
@@ -232,7 +234,14 @@ fn load_urdf(model: &RerootedUrdf, root_world: &Isometry3<f64>) -> LoadedUrdf {
             .active_events(ActiveEvents::COLLISION_EVENTS | ActiveEvents::CONTACT_FORCE_EVENTS),
         ..UrdfLoaderOptions::default()
     };
-    let mut urdf_robot = UrdfRobot::from_robot(&model.urdf, options, Path::new("."));
+    // Meshes are added by `insert_robot_bodies` as their convex hulls, read once with the
+    // robot (rapier3d-urdf would read the files again, at every step's scene).
+    let mut urdf = model.urdf.clone();
+    for link in &mut urdf.links {
+        link.collision
+            .retain(|c| !matches!(c.geometry, urdf_rs::Geometry::Mesh { .. }));
+    }
+    let mut urdf_robot = UrdfRobot::from_robot(&urdf, options, Path::new("."));
     // The joint limits are the plan's to keep: `verify` fails a plan with a sample outside
     // them (see `JointLimits`). Within them rapier's limit constraints are inert but cost an
     // LU solve per joint per step, so they are not given to rapier.
@@ -259,7 +268,7 @@ fn load_urdf(model: &RerootedUrdf, root_world: &Isometry3<f64>) -> LoadedUrdf {
 }
 
 /// One compound collider per body in place of rapier3d-urdf's one collider per shape: the
-/// same shapes, with less broad-phase and AABB work. A compound against a compound (the
+/// same shapes and each collision mesh's convex hull, with less broad-phase and AABB work. A compound against a compound (the
 /// poles' pieces are compounds too) rejects a pair by its parts' cached boxes, where parry's
 /// compound–shape pair recomputes the shape's box every step. The base gripper's bodies are
 /// fixed like the poles, so their fixed–fixed pairs are enabled.
@@ -268,6 +277,7 @@ fn insert_robot_bodies(
     links: &[UrdfLinkHandle],
     body_links: Vec<usize>,
     robot: &Robot,
+    model: &RerootedUrdf,
     base_link: usize,
 ) -> Result<RobotBodies, SimError> {
     let base_group = robot.links[base_link].group;
@@ -287,6 +297,10 @@ fn insert_robot_bodies(
             let local = co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
             out.colliders.push((k, co.shared_shape().clone(), local));
             parts.push((local, co.shared_shape().clone()));
+        }
+        for (shape, local) in mesh_hulls(robot, model, t)? {
+            out.colliders.push((k, shape.clone(), local));
+            parts.push((local, shape));
         }
         if !parts.is_empty() {
             for ch in &lh.colliders {
@@ -330,6 +344,37 @@ fn insert_robot_bodies(
         )));
     }
     Ok(out)
+}
+
+/// The convex hulls of link `t`'s collision meshes, each with its pose in the link's body
+/// (its re-rooted frame: URDF frame · offset, so a URDF-frame pose is offset⁻¹ · origin).
+fn mesh_hulls(
+    robot: &Robot,
+    model: &RerootedUrdf,
+    t: usize,
+) -> Result<Vec<(SharedShape, Pose)>, SimError> {
+    let link = &robot.links[t];
+    link.shapes
+        .iter()
+        .filter_map(|(shape, origin)| match shape {
+            Shape::Mesh(mesh) => Some((mesh, origin)),
+            _ => None,
+        })
+        .map(|(mesh, origin)| {
+            let points: Vec<Vector> = mesh
+                .hull
+                .iter()
+                .map(|p| Vector::new(p.x as f32, p.y as f32, p.z as f32))
+                .collect();
+            let hull = SharedShape::convex_hull(&points).ok_or_else(|| {
+                SimError::Model(format!(
+                    "link `{}`: no convex hull of mesh {}",
+                    link.name, mesh.filename
+                ))
+            })?;
+            Ok((hull, to_pose(&(model.offsets[t].inverse() * origin))))
+        })
+        .collect()
 }
 
 /// The robot's moving joints in URDF order as rapier built them: each a 1-dof link of one
