@@ -18,7 +18,8 @@ use super::{Dims, JointInfo, RobotKind};
 
 /// Most actuated joints of a supported robot.
 pub const MAX_DOF: usize = 6;
-const MAX_SOLUTIONS: usize = 8;
+/// Most IK solutions kept (a general 6R chain has at most 16).
+pub(super) const MAX_SOLUTIONS: usize = 16;
 /// A returned solution must reproduce the target within this (m, and per rotation-matrix
 /// entry). Reachable targets are reproduced to ~1e-12; the slack accepts a 5D target that is
 /// off the robot plane by rounding (a world file written with 4–5 decimals: 20 µm off gives
@@ -26,7 +27,7 @@ const MAX_SOLUTIONS: usize = 8;
 const ACCEPT_TOL: f64 = 1e-3;
 const ACCEPT_TOL_ROT: f64 = 3.5e-3;
 
-/// Up to 8 IK solutions, without allocation.
+/// Up to [`MAX_SOLUTIONS`] IK solutions, without allocation.
 #[derive(Clone, Debug)]
 pub struct IkSolutions {
     pub dof: usize,
@@ -57,7 +58,7 @@ impl IkSolutions {
     pub fn get(&self, i: usize) -> &[f64] {
         &self.q[i][..self.dof]
     }
-    fn push(&mut self, q: &[f64]) {
+    pub(super) fn push(&mut self, q: &[f64]) {
         let dup = self
             .iter()
             .any(|s| s.iter().zip(q).all(|(a, b)| (a - b).abs() < 1e-9));
@@ -462,13 +463,18 @@ impl IkModel {
 
     /// Whether FK of `q` reproduces `target` within the acceptance tolerances.
     fn reproduces(&self, q: &[f64], target: &Isometry3<f64>) -> bool {
-        let got = self.tip_chain.pose(q);
-        let dp = (got.translation.vector - target.translation.vector).norm();
-        let (rg, rt) = (
-            got.rotation.to_rotation_matrix(),
-            target.rotation.to_rotation_matrix(),
-        );
-        let dr = (rg.matrix() - rt.matrix()).abs().max();
-        dp <= ACCEPT_TOL && dr <= ACCEPT_TOL_ROT
+        reproduces(&self.tip_chain.pose(q), target)
     }
+}
+
+/// Whether the tip pose `got` reproduces `target` within the acceptance tolerances (every IK
+/// solution, analytic or numerical, is checked so by FK).
+pub(super) fn reproduces(got: &Isometry3<f64>, target: &Isometry3<f64>) -> bool {
+    let dp = (got.translation.vector - target.translation.vector).norm();
+    let (rg, rt) = (
+        got.rotation.to_rotation_matrix(),
+        target.rotation.to_rotation_matrix(),
+    );
+    let dr = (rg.matrix() - rt.matrix()).abs().max();
+    dp <= ACCEPT_TOL && dr <= ACCEPT_TOL_ROT
 }

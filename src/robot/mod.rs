@@ -6,6 +6,7 @@
 pub mod capsule;
 mod ik;
 pub mod mesh;
+mod numik;
 mod tree;
 
 use std::path::{Path, PathBuf};
@@ -125,7 +126,10 @@ pub struct Robot {
     swing_chains: [TreeChain; 2],
     /// Pairs of rigid groups joined directly by a joint (never checked against each other).
     adjacent_groups: Vec<(usize, usize)>,
-    ik: ik::IkModel,
+    /// The analytic IK, where the chain is Climbot-5D's or Climbot-6D's.
+    analytic: Option<ik::IkModel>,
+    /// The numerical IK (used where there is no analytic one).
+    numeric: numik::NumericIk,
     /// `collision::structural`'s proven self clearances, computed on first use.
     self_clearances: OnceLock<Vec<f64>>,
 }
@@ -308,8 +312,8 @@ fn grasp_links(urdf: &urdf_rs::Robot, frames: &[String; 2]) -> Result<[usize; 2]
 /// Turns every moving joint off the path between the grasp links into a fixed joint at its
 /// held position: origin · R(axis, θ) for a revolute or continuous joint, origin ·
 /// T(d · axis) for a prismatic one, so the planner's chain and the physics both see it
-/// rigid. The position is the world's `hold` (degrees or metres), else 0 clamped into the
-/// joint's limits. Returns the held joints with their positions (rad or m). An error names
+/// rigid. The position is the world's `hold` (degrees or metres), else 0, or the middle of
+/// the joint's limits where they exclude 0. Returns the held joints with their positions (rad or m). An error names
 /// the joint: a `hold` of an unknown, fixed or climbing joint, one outside the limits, a
 /// floating or planar joint off the path.
 fn hold_joints_off_path(
@@ -373,7 +377,7 @@ fn hold_joint(joint: &mut urdf_rs::Joint, given: Option<f64>) -> Result<f64, Str
     let value = match (given, &joint.joint_type) {
         (Some(v), T::Prismatic) => v,
         (Some(v), _) => v.to_radians(),
-        (None, _) if limited => 0.0_f64.clamp(lower, upper),
+        (None, _) if limited && !(lower..=upper).contains(&0.0) => (lower + upper) / 2.0,
         (None, _) => 0.0,
     };
     if limited && !(lower..=upper).contains(&value) {
@@ -486,6 +490,51 @@ fn actuated_joint(
 struct Actuated {
     info: JointInfo,
     axis: Unit<Vector3<f64>>,
+}
+
+/// The IK of the chain between the grasp frames (`g2` the swinging one from a g1 base) and
+/// the kinematic family and arm lengths the planner uses: the analytic IK's where the chain
+/// is Climbot-5D's or -6D's, else none, the family by the number of joints and the lengths
+/// `l1 = l2 = l3 = 0`, `l4` = [`numik::reach_bound`] from either end (a sphere about the base
+/// grasp frame that holds the arm in every configuration). A chain of other than 5 or 6
+/// revolute joints is refused.
+fn solvers(
+    trees: &[RootedTree; 2],
+    links: &[LinkInfo],
+    joints: &[JointInfo],
+    g2: usize,
+) -> Result<(Option<ik::IkModel>, RobotKind, Dims), String> {
+    let on_path = trees[0].chain(g2).joints().count();
+    if on_path != joints.len() {
+        return Err(format!(
+            "{} actuated joints but {on_path} between the grasp frames",
+            joints.len()
+        ));
+    }
+    let kind = match joints.len() {
+        5 => RobotKind::Climbot5D,
+        6 => RobotKind::Climbot6D,
+        n => {
+            return Err(format!(
+                "{n} revolute joints between the grasp frames: a chain of 5 or 6 is supported"
+            ));
+        }
+    };
+    if let Ok(ik) = ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2) {
+        let (kind, dims) = (ik.kind, ik.dims);
+        return Ok((Some(ik), kind, dims));
+    }
+    let reach = trees
+        .iter()
+        .map(|t| numik::reach_bound(t, links))
+        .fold(0.0, f64::max);
+    let dims = Dims {
+        l1: 0.0,
+        l2: 0.0,
+        l3: 0.0,
+        l4: reach,
+    };
+    Ok((None, kind, dims))
 }
 
 /// Sets every link's rigid group (the union of links joined by fixed joints, named by its
@@ -608,27 +657,24 @@ impl Robot {
             RootedTree::new(links.len(), &tree_joints, g2),
         ];
         let adjacent_groups = rigid_groups(&mut links, &tree_joints);
-        let ik = ik::IkModel::from_tree(&trees[0], links.len(), joints.len(), g2).map_err(|e| {
-            // Name the joint the model refers to by index.
-            let named = joints.iter().enumerate().fold(e, |m, (i, j)| {
-                m.replace(&format!("joint #{i}:"), &format!("joint \"{}\":", j.name))
-            });
-            model_err(named)
-        })?;
+        let (analytic, kind, dims) = solvers(&trees, &links, &joints, g2).map_err(model_err)?;
+        let swing_chains = [trees[0].chain(g2), trees[1].chain(g1)];
+        let numeric = numik::NumericIk::new(swing_chains[0].clone(), &joints);
         Ok(Robot {
             name: urdf.name.clone(),
-            kind: ik.kind,
-            dims: ik.dims,
+            kind,
+            dims,
             urdf,
             urdf_text: text.to_string(),
             joints,
             held,
             links,
             grasp_links: [g1, g2],
-            swing_chains: [trees[0].chain(g2), trees[1].chain(g1)],
+            swing_chains,
             trees,
             adjacent_groups,
-            ik,
+            analytic,
+            numeric,
             self_clearances: OnceLock::new(),
         })
     }
@@ -689,7 +735,27 @@ impl Robot {
             Gripper::G1 => *target,
             Gripper::G2 => target.inverse(),
         };
-        self.ik.solve(&t, &self.joints, out);
+        match &self.analytic {
+            Some(ik) => ik.solve(&t, &self.joints, out),
+            None => self.numeric.solve(&t, &self.joints, out),
+        }
+    }
+
+    /// Every solution the numerical IK finds (see [`Robot::ik`]), also where the analytic IK
+    /// applies: for comparing the two.
+    pub fn ik_numeric(&self, base: Gripper, target: &Isometry3<f64>) -> Vec<Vec<f64>> {
+        let t = match base {
+            Gripper::G1 => *target,
+            Gripper::G2 => target.inverse(),
+        };
+        let mut s = IkSolutions::default();
+        self.numeric.solve(&t, &self.joints, &mut s);
+        s.iter().map(|q| q.to_vec()).collect()
+    }
+
+    /// Whether the IK is analytic (Climbot-5D's or -6D's chain) rather than numerical.
+    pub fn has_analytic_ik(&self) -> bool {
+        self.analytic.is_some()
     }
 
     /// The IK solution nearest `near` (see [`ik::IkModel::solve_nearest`]).
@@ -703,7 +769,10 @@ impl Robot {
             Gripper::G1 => *target,
             Gripper::G2 => target.inverse(),
         };
-        self.ik.solve_nearest(&t, &self.joints, near)
+        match &self.analytic {
+            Some(ik) => ik.solve_nearest(&t, &self.joints, near),
+            None => self.numeric.solve_nearest(&t, &self.joints, near),
+        }
     }
 
     /// IK solutions as vectors (convenience for non-hot paths).

@@ -65,6 +65,8 @@ struct ChainJoint {
     translation: Vector3<f64>,
     rotation: Quaternion<f64>,
     p: Quaternion<f64>,
+    /// The joint axis in A_k's frame.
+    axis: Vector3<f64>,
     joint: usize,
     sign: f64,
 }
@@ -79,6 +81,7 @@ impl TreeChain {
                 translation: a.translation.vector,
                 rotation,
                 p: rotation * Quaternion::from_imag(axis.into_inner()),
+                axis: axis.into_inner(),
                 joint,
                 sign,
             });
@@ -117,6 +120,33 @@ impl TreeChain {
                 frame.rotation * UnitQuaternion::new_unchecked(j.rotation * cos + j.p * sin),
             )
         });
+        frame * self.tail
+    }
+
+    /// The actuated joints of the chain, root first.
+    pub fn joints(&self) -> impl Iterator<Item = usize> + '_ {
+        self.joints.iter().map(|j| j.joint)
+    }
+
+    /// [`Self::pose`], and into `screws` (one per chain joint, root first) each joint's axis
+    /// at `q` in the root frame: a point on it and its direction, signed so that a point p
+    /// beyond the joint moves at `dq · axis × (p − point)`.
+    pub fn pose_and_screws(
+        &self,
+        q: &[f64],
+        screws: &mut [(Vector3<f64>, Vector3<f64>)],
+    ) -> Isometry3<f64> {
+        let mut frame = Isometry3::identity();
+        for (j, screw) in self.joints.iter().zip(screws.iter_mut()) {
+            let pivot = frame.translation.vector + frame.rotation * j.translation;
+            let a_rot = frame.rotation * UnitQuaternion::new_unchecked(j.rotation);
+            *screw = (pivot, a_rot * j.axis * j.sign);
+            let (sin, cos) = (j.sign * q[j.joint] / 2.0).sin_cos();
+            frame = Isometry3::from_parts(
+                pivot.into(),
+                frame.rotation * UnitQuaternion::new_unchecked(j.rotation * cos + j.p * sin),
+            );
+        }
         frame * self.tail
     }
 }
