@@ -83,9 +83,7 @@ impl NumericIk {
                     continue;
                 };
                 let q = &q[..self.dof];
-                let known = out
-                    .iter()
-                    .any(|s| s.iter().zip(q).all(|(a, b)| (a - b).abs() < DISTINCT_RAD));
+                let known = out.iter().any(|s| same(s, q, joints));
                 if !known && out.len() < MAX_SOLUTIONS {
                     out.push(q);
                 }
@@ -185,6 +183,26 @@ impl NumericIk {
     }
 }
 
+/// Whether a joint's limits span a full turn (its q and q ± 2π are one pose).
+fn full_turn(joint: &JointInfo) -> bool {
+    joint.upper - joint.lower >= std::f64::consts::TAU - 1e-9
+}
+
+/// Whether two solutions are one: every joint within [`DISTINCT_RAD`], a full-turn joint's
+/// angles compared modulo 2π.
+fn same(a: &[f64], b: &[f64], joints: &[JointInfo]) -> bool {
+    a.iter().zip(b).zip(joints).all(|((x, y), j)| {
+        let d = (x - y).abs();
+        let d = if full_turn(j) {
+            d.rem_euclid(std::f64::consts::TAU)
+                .min(std::f64::consts::TAU - d.rem_euclid(std::f64::consts::TAU))
+        } else {
+            d
+        };
+        d < DISTINCT_RAD
+    })
+}
+
 /// One damped least-squares step from `q`: Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e over the free joints,
 /// scaled to at most [`MAX_STEP_RAD`]. A joint whose limits span a full turn wraps around;
 /// one at a limit that the step pushes beyond is held there and the step solved again
@@ -197,7 +215,7 @@ fn step(
     joints: &[JointInfo],
 ) -> Option<[f64; MAX_DOF]> {
     let n = joints.len();
-    let full_turn = |k: usize| joints[k].upper - joints[k].lower >= std::f64::consts::TAU - 1e-9;
+    let full_turn = |k: usize| full_turn(&joints[k]);
     let mut free = [true; MAX_DOF];
     let mut dq = [0.0; MAX_DOF];
     for _ in 0..=n {

@@ -233,9 +233,9 @@
   <joint name="t2" type="revolute">
     <parent link="m2"/>
     <child link="m3"/>
-    <origin xyz="0 0 0.3" rpy="0 0 0"/>
+    <origin xyz="0 0 0.3" rpy="0.5235987755982989 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-2.0943951023931953" upper="2.0943951023931953" velocity="1.0471975511965976" effort="80"/>
+    <limit lower="-2.617993877991494" upper="1.5707963267948963" velocity="1.0471975511965976" effort="80"/>
     <dynamics damping="0.1" friction="0"/>
   </joint>
   <joint name="i2" type="revolute">
