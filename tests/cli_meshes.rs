@@ -70,7 +70,11 @@ fn package_urls_resolve_through_package_path_and_ros_package_path() {
         "{e}"
     );
     let share = repo().join("urdf");
-    let o = check(dir.path(), &["--package-path", share.to_str().unwrap()], None);
+    let o = check(
+        dir.path(),
+        &["--package-path", share.to_str().unwrap()],
+        None,
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let o = check(dir.path(), &[], Some(&share));
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));

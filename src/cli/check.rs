@@ -142,6 +142,22 @@ fn print_text(world: &World, robot: &Robot, steps: &[Value], opts: &PlanOptions)
         world.steps.len(),
         world.climbs.len()
     );
+    if let Some(fit) = trussclimb::robot::mesh::fit(&robot.links) {
+        println!(
+            "  meshes: {} collision meshes in {} capsules of {:.2}× their convex hulls' volume (most: {:.2}×, link {} {})",
+            fit.meshes,
+            fit.capsules,
+            fit.ratio(),
+            fit.worst.2,
+            fit.worst.0,
+            fit.worst.1
+        );
+    }
+    if !robot.has_analytic_ik() {
+        println!(
+            "  IK: numerical (the analytic IK needs Climbot-5D's or -6D's joint order, every joint on the base z axis at zero)"
+        );
+    }
     for s in steps {
         let ends: Vec<String> = s["ends"]
             .as_array()

@@ -219,7 +219,7 @@ pub fn replay_summary_of(data: &[u8], path: &Path) -> Result<ReplaySummary, Reco
     };
     let magic = mcap::MAGIC;
     // A prefix of the magic is an empty, truncated recording; anything else there is not MCAP.
-    if !data.starts_with(magic) && !magic.starts_with(&data) {
+    if !data.starts_with(magic) && !magic.starts_with(data) {
         return Err(not_mcap("no MCAP magic at the start"));
     }
     let mut scan = Scan::default();
@@ -231,7 +231,7 @@ pub fn replay_summary_of(data: &[u8], path: &Path) -> Result<ReplaySummary, Reco
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true)
             .with_record_length_limit(data.len());
-        let result = for_each_record(options, &data, |opcode, body| {
+        let result = for_each_record(options, data, |opcode, body| {
             if opcode != op::CHUNK {
                 return scan.apply(mcap::parse_record(opcode, body).map_err(|e| e.to_string())?);
             }

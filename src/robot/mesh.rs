@@ -198,8 +198,11 @@ fn read_obj(file: &Path) -> Result<Vec<[f64; 3]>, String> {
         .collect())
 }
 
+/// A convex hull: its vertices and its triangles (indices into them).
+type Hull = (Vec<Point3<f64>>, Vec<[u32; 3]>);
+
 /// The convex hull (vertices, triangles) of `points`; `None` when they span no volume.
-fn convex_hull(points: &[Point3<f64>]) -> Option<(Vec<Point3<f64>>, Vec<[u32; 3]>)> {
+fn convex_hull(points: &[Point3<f64>]) -> Option<Hull> {
     let input: Vec<PVec> = points.iter().map(|p| PVec::new(p.x, p.y, p.z)).collect();
     let (hull, triangles) = parry3d_f64::transformation::try_convex_hull(&input).ok()?;
     let hull: Vec<Point3<f64>> = hull.iter().map(|v| Point3::new(v.x, v.y, v.z)).collect();
@@ -219,4 +222,55 @@ fn convex_hull(points: &[Point3<f64>]) -> Option<(Vec<Point3<f64>>, Vec<[u32; 3]
     let diagonal = (hi - lo).norm();
     // A flat hull has no volume; relative to the mesh's size, so units do not matter.
     (mesh.hull_volume() > 1e-9 * diagonal.powi(3)).then_some((mesh.hull, mesh.hull_triangles))
+}
+
+/// How much the planner's capsules exceed a robot's collision meshes: over every mesh, the
+/// capsules fitted to it against its convex hull (the solid the physics collides).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshFit {
+    pub meshes: usize,
+    pub capsules: usize,
+    /// Σ of the meshes' hull volumes (m³).
+    pub hull_volume: f64,
+    /// Σ of their capsules' volumes (m³; overlaps counted twice, so an upper bound).
+    pub capsule_volume: f64,
+    /// The mesh whose capsules exceed its hull most: link, file and volume ratio.
+    pub worst: (String, String, f64),
+}
+
+impl MeshFit {
+    /// The capsules' volume over the hulls'.
+    pub fn ratio(&self) -> f64 {
+        self.capsule_volume / self.hull_volume
+    }
+}
+
+/// [`MeshFit`] of the links' meshes; `None` for a robot without any.
+pub fn fit(links: &[super::LinkInfo]) -> Option<MeshFit> {
+    let mut out: Option<MeshFit> = None;
+    for link in links {
+        for (shape, _) in &link.shapes {
+            let super::capsule::Shape::Mesh(mesh) = shape else {
+                continue;
+            };
+            let capsules = super::capsule::mesh_capsules(mesh);
+            let volume: f64 = capsules.iter().map(super::capsule::Capsule::volume).sum();
+            let hull = mesh.hull_volume();
+            let fit = out.get_or_insert_with(|| MeshFit {
+                meshes: 0,
+                capsules: 0,
+                hull_volume: 0.0,
+                capsule_volume: 0.0,
+                worst: (String::new(), String::new(), 0.0),
+            });
+            fit.meshes += 1;
+            fit.capsules += capsules.len();
+            fit.hull_volume += hull;
+            fit.capsule_volume += volume;
+            if volume / hull > fit.worst.2 {
+                fit.worst = (link.name.clone(), mesh.filename.clone(), volume / hull);
+            }
+        }
+    }
+    out
 }
