@@ -260,7 +260,14 @@ fn the_case_list_has_stable_ids_for_every_step_and_climb_of_every_world_and_seed
     let from_glob = list(&[pattern.to_str().unwrap(), "--climb", "C1"], &[]);
     assert_eq!(
         from_dir,
-        ["climb-5d", "climb-6d", "paper-5d", "paper-6d"].map(|w| format!("{w}/C1/seed1"))
+        [
+            "climb-5d",
+            "climb-6d",
+            "paper-5d",
+            "paper-6d-mesh",
+            "paper-6d"
+        ]
+        .map(|w| format!("{w}/C1/seed1"))
     );
     assert_eq!(from_glob, ["climb-5d/C1/seed1", "paper-5d/C1/seed1"]);
 }
