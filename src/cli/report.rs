@@ -125,6 +125,12 @@ fn step_failures(what: &str, r: &VerifyReport, cfg: &SimConfig, out: &mut Vec<Fa
             ),
         ));
     }
+    for v in &r.rate_limit_violations {
+        out.push(failure(
+            "rate limit",
+            format!("{what}: {}", super::trajectory::rate_violation_line(v)),
+        ));
+    }
     let t = &r.tracking;
     if t.final_position_error_m > cfg.final_position_tol
         || t.final_orientation_error_rad > cfg.final_orientation_tol

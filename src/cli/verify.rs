@@ -21,16 +21,18 @@ use serde_json::{Value, json};
 use super::plan::{Selection, plan_all, plan_file, requests};
 use super::recording::{Recording, Trees};
 use super::suite::{self, SuiteArgs};
+use super::trajectory::{ImportArgs, describe, import, rate_violation_line};
 use super::{PlannerArgs, Select, load, number, print_json};
 use trussclimb::collision::{Checker, CoherentChecker, DEFAULT_HEADROOM};
 use trussclimb::plan::{PlanError, PlanOptions, StepPlan};
-use trussclimb::planfile::{FORMAT, PlanFile, PlanStep, Pose};
+use trussclimb::planfile::{PlanFile, PlanStep, Pose};
 use trussclimb::robot::Robot;
 use trussclimb::sim::climb::{
     ClimbEvent, ClimbLeg, PlannerVerdict, SWITCH_HOLD_S, SwitchReport, check_legs, verify_climb,
 };
 use trussclimb::sim::verify::{StepFrame, VerifyReport, check_start, verify_step};
-use trussclimb::sim::{MAX_STEP_DURATION_S, SimConfig, contacts::Other};
+use trussclimb::sim::{SimConfig, contacts::Other};
+use trussclimb::trajectory::Import;
 use trussclimb::world::{Gripper, World};
 
 #[derive(Args, Debug, Clone)]
@@ -43,6 +45,8 @@ pub struct VerifyArgs {
     /// Verify this plan file instead of planning (the world defaults to the plan's `world`).
     #[arg(long, value_name = "FILE")]
     pub plan: Option<PathBuf>,
+    #[command(flatten)]
+    pub import: ImportArgs,
     #[command(flatten)]
     pub select: Select,
     #[command(flatten)]
@@ -64,10 +68,12 @@ pub struct VerifyArgs {
 pub enum PlanSource {
     /// Planned here: the selection's requests with this seed.
     Planned { sel: Selection, seed: u64 },
-    /// Read from a file (`--plan`): all its steps, or the one named.
+    /// Read from a file (`--plan`): all its steps, or the one named; `import` says how a
+    /// trajectory in another tool's format became the plan.
     File {
         plan: PlanFile,
         step: Option<String>,
+        import: Option<Import>,
     },
 }
 
@@ -144,78 +150,7 @@ fn foothold_at(world: &World, pose: &Pose, what: &str, step: &str) -> Result<usi
 pub fn read_plan(path: &Path, robot: &Robot) -> Result<PlanFile> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read plan {}", path.display()))?;
-    let plan: PlanFile = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a valid {FORMAT} plan", path.display()))?;
-    if plan.format != FORMAT {
-        bail!(
-            "{}: format \"{}\" is not {FORMAT}",
-            path.display(),
-            plan.format
-        );
-    }
-    if plan.robot != robot.name {
-        bail!(
-            "{}: plan is for robot \"{}\" but the world uses \"{}\"",
-            path.display(),
-            plan.robot,
-            robot.name
-        );
-    }
-    if plan.steps.is_empty() {
-        bail!("{}: the plan has no steps", path.display());
-    }
-    for s in &plan.steps {
-        check_step_samples(path, s, robot)?;
-    }
-    Ok(plan)
-}
-
-/// A plan step's joint names are the robot's and its samples finite, timed in increasing
-/// order, and at most [`MAX_STEP_DURATION_S`] long.
-fn check_step_samples(path: &Path, s: &PlanStep, robot: &Robot) -> Result<()> {
-    let names: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
-    if s.joint_names
-        .iter()
-        .map(String::as_str)
-        .ne(names.iter().copied())
-    {
-        bail!(
-            "{}: step \"{}\": joint_names {:?} are not the robot's {:?}",
-            path.display(),
-            s.id,
-            s.joint_names,
-            names
-        );
-    }
-    if s.samples.is_empty() {
-        bail!("{}: step \"{}\" has no samples", path.display(), s.id);
-    }
-    let mut prev = f64::NEG_INFINITY;
-    for (k, x) in s.samples.iter().enumerate() {
-        if x.q.len() != names.len()
-            || !x.q.iter().all(|v| v.is_finite())
-            || !x.t.is_finite()
-            || x.t <= prev
-        {
-            bail!(
-                "{}: step \"{}\" sample {k}: needs {} finite joint values and a time after the previous one",
-                path.display(),
-                s.id,
-                names.len()
-            );
-        }
-        prev = x.t;
-    }
-    let duration = prev - s.samples[0].t;
-    if duration > MAX_STEP_DURATION_S {
-        bail!(
-            "{}: step \"{}\" lasts {} s; at most {MAX_STEP_DURATION_S} s are simulated (are the times in seconds?)",
-            path.display(),
-            s.id,
-            number(duration, 3)
-        );
-    }
-    Ok(())
+    PlanFile::from_json(&text, robot).with_context(|| path.display().to_string())
 }
 
 /// The `world` a plan file names, if it has one (its format and the rest are checked by
@@ -259,15 +194,25 @@ fn same_world(a: &str, b: &str) -> bool {
 /// The plan source of a case: `--plan` read and validated, or the selection to plan.
 pub fn plan_source(
     plan: Option<&Path>,
+    import_args: &ImportArgs,
     select: &Select,
     world: &World,
     robot: &Robot,
     seed: u64,
 ) -> Result<PlanSource> {
+    let step = select.step.clone();
     Ok(match plan {
-        Some(p) => PlanSource::File {
-            plan: read_plan(p, robot)?,
-            step: select.step.clone(),
+        Some(p) => match import(p, world, robot, select, import_args)? {
+            Some((plan, note)) => PlanSource::File {
+                plan,
+                step,
+                import: Some(note),
+            },
+            None => PlanSource::File {
+                plan: read_plan(p, robot)?,
+                step,
+                import: None,
+            },
         },
         None => PlanSource::Planned {
             sel: requests(world, select)?,
@@ -431,6 +376,9 @@ pub fn report_text(r: &VerifyReport) -> String {
             v.first_time,
             number(v.first_q_rad.to_degrees(), 2)
         );
+    }
+    for v in &r.rate_limit_violations {
+        let _ = writeln!(s, "  {}", rate_violation_line(v));
     }
     let t = &r.tracking;
     let _ = writeln!(
@@ -703,6 +651,12 @@ pub fn summarise(input: &CaseInput, checked: &Checked, executed: &Executed) -> S
     if let Some(sw) = &executed.switches {
         doc["switches"] = json!(sw);
     }
+    if let PlanSource::File {
+        import: Some(note), ..
+    } = input.source
+    {
+        doc["import"] = json!(note);
+    }
     // The recording holds nothing wall-clock, so equal inputs give byte-identical files.
     let mut recorded_verdict = doc.clone();
     let strip = |r: &mut Value| {
@@ -766,6 +720,14 @@ fn without_wall_clock(plan: &PlanFile) -> PlanFile {
     p
 }
 
+/// The simulation's settings: the defaults, with the acceleration limit every plan is held to.
+pub fn sim_config(opts: &PlanOptions) -> SimConfig {
+    SimConfig {
+        accel_limit: opts.accel_limit,
+        ..SimConfig::default()
+    }
+}
+
 /// The flag Ctrl-C sets: a run stops cleanly at the next check and keeps its partial
 /// recording.
 pub fn interrupt_flag() -> Arc<AtomicBool> {
@@ -793,6 +755,7 @@ pub fn run(args: &VerifyArgs) -> Result<ExitCode> {
     }
     let source = plan_source(
         args.plan.as_deref(),
+        &args.import,
         &args.select,
         &world,
         &robot,
@@ -817,8 +780,18 @@ pub fn run(args: &VerifyArgs) -> Result<ExitCode> {
             return Ok(ExitCode::from(1));
         }
     };
-    let cfg = SimConfig::default();
+    let cfg = sim_config(&opts);
     let checked = check(&input, &obtained.plan, &cfg)?;
+    if let (
+        Some(p),
+        PlanSource::File {
+            import: Some(note), ..
+        },
+        false,
+    ) = (&args.plan, &source, args.json)
+    {
+        println!("{}", describe(p, note));
+    }
     let interrupt = interrupt_flag();
     let path = record_path(args.record.as_deref(), &world, &obtained.plan);
     let mut rec = create_recording(&path, &input, &checked, interrupt.clone())?;
