@@ -9,6 +9,7 @@ pub mod collision;
 pub mod plan;
 pub mod planfile;
 pub mod record;
+pub mod report;
 pub mod robot;
 pub mod sim;
 pub mod trajectory;

@@ -5,6 +5,7 @@
 
 mod bench;
 mod check;
+mod html;
 mod plan;
 mod recording;
 mod replay;
@@ -109,6 +110,9 @@ pub enum Command {
         /// Print one JSON document on stdout instead of the human report.
         #[arg(long)]
         json: bool,
+        /// Also write the run's report page here: one self-contained HTML file (docs/report.md).
+        #[arg(long, value_name = "OUT.html")]
+        html: Option<PathBuf>,
     },
 }
 
@@ -292,6 +296,6 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             space,
             json,
         } => bench::run(&world, runs, space, json),
-        Command::Replay { file, json } => replay::run(&file, json),
+        Command::Replay { file, json, html } => replay::run(&file, json, html.as_deref()),
     }
 }

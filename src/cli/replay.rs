@@ -1,6 +1,6 @@
 //! `trussclimb replay`: what a recording holds (topics, counts, verdict), for people and CI.
 //! A truncated recording is read up to its last complete chunk, shown, and then reported as
-//! bad input (exit 2).
+//! bad input (exit 2). `--html` also writes its report page (a cut one's too).
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -10,8 +10,12 @@ use anyhow::Result;
 use super::print_json;
 use trussclimb::record::replay_summary;
 
-pub fn run(path: &Path, json_out: bool) -> Result<ExitCode> {
+pub fn run(path: &Path, json_out: bool, html: Option<&Path>) -> Result<ExitCode> {
     let s = replay_summary(path)?;
+    if let Some(out) = html {
+        super::html::write_page(path, out)?;
+        eprintln!("report page: {}", out.display());
+    }
     if json_out {
         print_json(&serde_json::to_value(&s)?);
     } else {

@@ -18,6 +18,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{Map, Value, json};
 
+use super::html;
 use super::recording::Recording;
 use super::report::{self, CaseRecord, Header};
 use super::shard;
@@ -51,6 +52,10 @@ pub struct SuiteArgs {
     /// Record failing cases here, one MCAP file per case named by its id.
     #[arg(long, value_name = "DIR")]
     pub record_dir: Option<PathBuf>,
+    /// Write a report page of each failing case here (`<case id>.html`) and an index.html
+    /// of every case; failing cases are recorded here too unless --record-dir says where.
+    #[arg(long, value_name = "DIR")]
+    pub html_dir: Option<PathBuf>,
     /// With --record-dir: record every case, not only the failing ones.
     #[arg(long, requires = "record_dir")]
     pub record_all: bool,
@@ -74,6 +79,7 @@ impl SuiteArgs {
             || self.junit.is_some()
             || self.jsonl.is_some()
             || self.record_dir.is_some()
+            || self.html_dir.is_some()
             || self.shard.is_some()
             || self.shard_count.is_some()
             || self.list
@@ -273,6 +279,7 @@ struct Ctx<'a> {
     record_dir: Option<PathBuf>,
     record_all: bool,
     record_trees: bool,
+    html_dir: Option<PathBuf>,
     interrupt: Arc<AtomicBool>,
 }
 
@@ -292,6 +299,11 @@ impl Monitor for CaseLog {
     fn report(&mut self, text: &str) {
         self.0.push_str(text);
     }
+}
+
+/// The report page of case `id` under `dir`: beside its recording's name, as `.html`.
+fn case_page(dir: &Path, id: &str) -> PathBuf {
+    case_recording(dir, id).with_extension("html")
 }
 
 /// The recording of case `id` under `dir`: the id's parts as folders, each made safe as a
@@ -424,6 +436,9 @@ fn try_case(case: &Case, l: &Loaded, ctx: &Ctx, warnings: &mut Warnings) -> Resu
     } else {
         Some(rec.finish(&summary.recorded_verdict)?)
     };
+    if let (Some(dir), Some(p), false) = (&ctx.html_dir, &recording, summary.pass) {
+        html::write_page(p, &case_page(dir, &case.id))?;
+    }
     verdict.insert(
         "recording".into(),
         json!(recording.map(|p| p.display().to_string())),
@@ -557,6 +572,9 @@ fn check_options(args: &VerifyArgs) -> Result<()> {
     if args.record.is_some() {
         bail!("--record names one recording; a suite records each case under --record-dir DIR");
     }
+    if args.html.is_some() {
+        bail!("--html names one page; a suite writes a page per failing case under --html-dir DIR");
+    }
     if args.plan.is_some() && args.worlds.len() > 1 {
         bail!("--plan verifies one plan in one world; name at most one world");
     }
@@ -566,6 +584,10 @@ fn check_options(args: &VerifyArgs) -> Result<()> {
     if let Some(dir) = &args.suite.record_dir {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the record directory {}", dir.display()))?;
+    }
+    if let Some(dir) = &args.suite.html_dir {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the HTML directory {}", dir.display()))?;
     }
     if let Some(p) = &args.suite.junit {
         let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
@@ -618,9 +640,14 @@ pub fn run(args: &VerifyArgs) -> Result<ExitCode> {
         loaded: &loaded,
         opts,
         cfg: verify::sim_config(&opts),
-        record_dir: args.suite.record_dir.clone(),
+        record_dir: args
+            .suite
+            .record_dir
+            .clone()
+            .or_else(|| args.suite.html_dir.clone()),
         record_all: args.suite.record_all,
         record_trees: args.record_trees,
+        html_dir: args.suite.html_dir.clone(),
         interrupt: verify::interrupt_flag(),
     };
     let threads = args
@@ -677,6 +704,12 @@ fn finish(
     records.sort_by_key(|r| r.index);
     if let Some(path) = &args.suite.junit {
         report::write_junit(path, &records)?;
+    }
+    if let Some(dir) = &args.suite.html_dir {
+        let index = html::write_index(dir, &records, |id| case_page(dir, id))?;
+        if !args.json {
+            println!("report pages: {}", index.display());
+        }
     }
     let interrupted = ctx.interrupt.load(Ordering::SeqCst);
     let mut code = report::worst(&records);

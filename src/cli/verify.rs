@@ -57,6 +57,9 @@ pub struct VerifyArgs {
     /// Also record the two Bi-RRT trees of every planned step on /plan/path.
     #[arg(long)]
     pub record_trees: bool,
+    /// Also write the run's report page here, from its recording (docs/report.md).
+    #[arg(long, value_name = "OUT.html")]
+    pub html: Option<PathBuf>,
     /// Print one JSON document on stdout instead of the human report.
     #[arg(long)]
     pub json: bool,
@@ -800,7 +803,7 @@ pub fn run(args: &VerifyArgs) -> Result<ExitCode> {
     let executed = execute(&input, &checked, &cfg, &mut rec, &mut progress, &interrupt)?;
     progress.bar.finish_and_clear();
     let summary = summarise(&input, &checked, &executed);
-    finish_single(rec, summary, &executed, args.json)
+    finish_single(rec, summary, &executed, args)
 }
 
 /// Closes a single run's recording and prints its verdict.
@@ -808,8 +811,9 @@ fn finish_single(
     rec: Recording,
     summary: Summary,
     executed: &Executed,
-    json_out: bool,
+    args: &VerifyArgs,
 ) -> Result<ExitCode> {
+    let json_out = args.json;
     let recorded = rec.finish(&summary.recorded_verdict);
     if executed.interrupted {
         let what = match &recorded {
@@ -820,6 +824,9 @@ fn finish_single(
         return Ok(ExitCode::from(1));
     }
     let recorded = recorded?;
+    if let Some(out) = &args.html {
+        super::html::write_page(&recorded, out)?;
+    }
     if json_out {
         let mut doc = summary.doc;
         doc["recording"] = json!(recorded.display().to_string());

@@ -28,7 +28,8 @@ pub use input::{
     RecordingMeta, ShapeKind, StepPhase, TrackingSample,
 };
 pub use reader::{
-    AttachmentSummary, ReplaySummary, TopicSummary, replay_summary, replay_summary_of,
+    AttachmentSummary, RecordedMessage, ReplaySummary, TopicSummary, read_recording,
+    replay_summary, replay_summary_of,
 };
 pub use time::{SIM_EPOCH_NS, log_time_ns, sim_time_s};
 pub use writer::{FLUSH_PERIOD_S, Recorder, TF_PERIOD_S, partial_path};

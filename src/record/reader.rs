@@ -73,9 +73,23 @@ pub struct ReplaySummary {
     pub contact_count: u64,
 }
 
+/// One message of a recording, handed to [`read_recording`]'s callback in file order.
+#[derive(Debug, Clone, Copy)]
+pub struct RecordedMessage<'a> {
+    pub topic: &'a str,
+    /// Log time, ns since the Unix epoch ([`sim_time_s`] gives simulation time).
+    pub log_time_ns: u64,
+    /// The message as recorded (protobuf, JSON or CDR, by topic).
+    pub data: &'a [u8],
+}
+
+/// What a message callback returns: `Err` stops reading there, with the reason.
+type OnMessage<'a> = dyn FnMut(RecordedMessage<'_>) -> Result<(), String> + 'a;
+
 /// Accumulates records in file order.
 #[derive(Default)]
-struct Scan {
+struct Scan<'a> {
+    on_message: Option<&'a mut OnMessage<'a>>,
     library: String,
     profile: String,
     schemas: HashMap<u16, (String, String)>,
@@ -89,7 +103,7 @@ struct Scan {
     footer: bool,
 }
 
-impl Scan {
+impl Scan<'_> {
     /// Applies one record outside or inside a chunk.
     fn apply(&mut self, record: Record<'_>) -> Result<(), String> {
         match record {
@@ -136,6 +150,13 @@ impl Scan {
                     let v: serde_json::Value = serde_json::from_slice(&data)
                         .map_err(|e| format!("{}: bad JSON: {e}", topic::VERDICT))?;
                     self.verdict = v.get("verdict").cloned();
+                }
+                if let Some(f) = self.on_message.as_mut() {
+                    f(RecordedMessage {
+                        topic,
+                        log_time_ns: t,
+                        data: &data[..],
+                    })?;
                 }
                 self.messages += 1;
             }
@@ -213,6 +234,25 @@ pub fn replay_summary(path: &Path) -> Result<ReplaySummary, RecordError> {
 
 /// [`replay_summary`] of a recording's bytes; `path` names it in errors.
 pub fn replay_summary_of(data: &[u8], path: &Path) -> Result<ReplaySummary, RecordError> {
+    scan(data, path, None)
+}
+
+/// Reads a recording's bytes like [`replay_summary_of`] and hands every message it holds to
+/// `on_message`, in file order; an `Err` from it stops reading there (the summary is then
+/// `truncated`, with the reason in `stopped_by`), as a corrupt chunk does.
+pub fn read_recording(
+    data: &[u8],
+    path: &Path,
+    mut on_message: impl FnMut(RecordedMessage<'_>) -> Result<(), String>,
+) -> Result<ReplaySummary, RecordError> {
+    scan(data, path, Some(&mut on_message))
+}
+
+fn scan<'a>(
+    data: &[u8],
+    path: &Path,
+    on_message: Option<&'a mut OnMessage<'a>>,
+) -> Result<ReplaySummary, RecordError> {
     let not_mcap = |reason: &str| RecordError::NotMcap {
         path: path.to_path_buf(),
         reason: reason.to_string(),
@@ -222,7 +262,10 @@ pub fn replay_summary_of(data: &[u8], path: &Path) -> Result<ReplaySummary, Reco
     if !data.starts_with(magic) && !magic.starts_with(data) {
         return Err(not_mcap("no MCAP magic at the start"));
     }
-    let mut scan = Scan::default();
+    let mut scan = Scan {
+        on_message,
+        ..Scan::default()
+    };
     let mut stopped_by = None;
     if data.len() >= magic.len() {
         let options = LinearReaderOptions::default()
