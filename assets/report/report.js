@@ -198,7 +198,8 @@
       stroke: PALETTE[i], width: 1.5, scale: name.includes("(m)") ? "y" : "rad",
       value: (u, v) => (v === null ? "–" : Number(v).toExponential(2)),
     }), [{ label: "t (s)" }, mAxis("grasp position error (mm)"),
-      { label: "error (rad)", scale: "rad", side: 1, grid: { show: false } }]);
+      { label: "error (rad)", scale: "rad", side: 1, grid: { show: false },
+        values: (u, v) => v.map((x) => Number(x).toPrecision(2)) }]);
   }
 
   // ---- 3D -------------------------------------------------------------------------------
@@ -272,7 +273,7 @@
     }
     const camera = new T.PerspectiveCamera(45, 1, 0.01, 200);
     camera.up.set(0, 0, 1);
-    const orbit = fitCamera(T, camera, [truss, robot]);
+    const orbit = fitCamera(T, truss);
     const place = () => {
       const { az, el: e, r, target } = orbit;
       camera.position.set(target.x + r * Math.cos(e) * Math.cos(az), target.y + r * Math.cos(e) * Math.sin(az), target.z + r * Math.sin(e));
@@ -311,12 +312,18 @@
     view.T = T;
     view.render = render;
   }
-  function fitCamera(T, camera, objects) {
+  // Frames where the robot goes: every recorded link position, the paths and the contacts,
+  // with room around them (the whole truss when nothing moves).
+  function fitCamera(T, truss) {
     const box = new T.Box3();
-    for (const o of objects) box.expandByObject(o);
+    for (const p of D.replay.pose) for (let i = 0; i < p.length; i += 7) box.expandByPoint(new T.Vector3(p[i], p[i + 1], p[i + 2]));
+    for (const p of D.paths) for (const q of p.points) box.expandByPoint(new T.Vector3(q[0], q[1], q[2]));
+    for (const c of D.contacts) box.expandByPoint(new T.Vector3(c.point[0], c.point[1], c.point[2]));
+    if (box.isEmpty()) box.expandByObject(truss);
+    else box.expandByScalar(0.35);
     const target = box.isEmpty() ? new T.Vector3() : box.getCenter(new T.Vector3());
     const size = box.isEmpty() ? 2 : box.getSize(new T.Vector3()).length();
-    return { az: -Math.PI / 3, el: 0.45, r: Math.max(size, 0.5) * 1.1, target };
+    return { az: -Math.PI / 3, el: 0.45, r: Math.max(size, 0.5) * 1.25, target };
   }
   function orbitControls(canvas, orbit, render) {
     let drag = null;

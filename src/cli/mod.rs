@@ -83,7 +83,7 @@ pub enum Command {
     /// Put it in CI as is. Several worlds (files, built-in names, directories, globs),
     /// `--seeds` or any suite option run a suite: each (world, step or climb, seed) one case,
     /// in parallel, with `--junit`, `--jsonl`, `--record-dir` and `--shard` (docs/ci.md).
-    Verify(verify::VerifyArgs),
+    Verify(Box<verify::VerifyArgs>),
     /// Reproduce the paper's Table 1 and compare with the `rrt` crate, in one run.
     Bench {
         /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: both paper worlds]

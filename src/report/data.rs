@@ -7,7 +7,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::decode::{self, Body, ContactMsg, Pose7};
-use super::series::{self, ContactRun, Replay, Series, round4};
+use super::series::{self, ContactRun, Replay, Series, round3, round4};
 use crate::record::{
     RecordError, RecordedMessage, ReplaySummary, read_recording, sim_time_s, topic,
 };
@@ -58,7 +58,7 @@ impl Collected {
                 .push((t, decode::transforms(name, d)?.into_iter().collect())),
             topic::PLAN_PATH => {
                 if let Some(points) = decode::path(name, d)? {
-                    let points = points.iter().map(|p| p.map(|v| round4(v))).collect();
+                    let points = points.iter().map(|p| p.map(round4)).collect();
                     self.paths.push(Path3 { t, points });
                 }
             }
@@ -94,12 +94,12 @@ impl Collected {
                 id: e.step,
                 index: e.index,
                 gait: e.gait,
-                start: t,
+                start: round3(t),
                 end: None,
                 verdict: None,
             });
         } else if let Some(s) = self.steps.iter_mut().rev().find(|s| s.id == e.step) {
-            s.end = Some(t);
+            s.end = Some(round3(t));
             s.verdict = e.verdict;
         }
     }
@@ -154,7 +154,7 @@ fn thin(c: Collected, s: &ReplaySummary) -> ReportData {
         .cloned()
         .collect();
     let (contacts, contact_messages) = (series::contact_runs(&c.contacts), c.contacts.len());
-    let t_end = s.topics.iter().map(|t| t.last_time_s).fold(0.0, f64::max);
+    let t_end = round3(s.topics.iter().map(|t| t.last_time_s).fold(0.0, f64::max));
     ReportData {
         source: s
             .path

@@ -28,14 +28,14 @@ pub struct Body {
 }
 
 fn pose7(p: &Option<Pose>) -> Pose7 {
-    let p = p.clone().unwrap_or_default();
+    let p = p.unwrap_or_default();
     let t = p.position.unwrap_or_default();
     let q = p.orientation.unwrap_or_default();
     [t.x, t.y, t.z, q.x, q.y, q.z, q.w]
 }
 
 fn size3(v: &Option<foxglove::schemas::Vector3>) -> [f64; 3] {
-    let v = v.clone().unwrap_or_default();
+    let v = v.unwrap_or_default();
     [v.x, v.y, v.z]
 }
 

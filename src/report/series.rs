@@ -32,6 +32,11 @@ fn round(x: f64, decimals: i32) -> f64 {
     (x * s).round() / s
 }
 
+/// Rounds a time to the millisecond (the recording's times are whole physics steps).
+pub fn round3(x: f64) -> f64 {
+    round(x, 3)
+}
+
 /// Rounds to 0.1 mm (a pose's or a point's coordinates, m) or 1e-4 (a quaternion's).
 pub fn round4(x: f64) -> f64 {
     round(x, 4)
