@@ -5,6 +5,7 @@
 
 mod bench;
 mod check;
+mod html;
 mod plan;
 mod recording;
 mod replay;
@@ -90,7 +91,7 @@ pub enum Command {
     /// Put it in CI as is. Several worlds (files, built-in names, directories, globs),
     /// `--seeds` or any suite option run a suite: each (world, step or climb, seed) one case,
     /// in parallel, with `--junit`, `--jsonl`, `--record-dir` and `--shard` (docs/ci.md).
-    Verify(verify::VerifyArgs),
+    Verify(Box<verify::VerifyArgs>),
     /// Reproduce the paper's Table 1 and compare with the `rrt` crate, in one run.
     Bench {
         /// World TOML file or built-in world (paper-5d, paper-6d, climb-5d, climb-6d) [default: both paper worlds]
@@ -117,6 +118,9 @@ pub enum Command {
         /// Print one JSON document on stdout instead of the human report.
         #[arg(long)]
         json: bool,
+        /// Also write the run's report page here: one self-contained HTML file (docs/report.md).
+        #[arg(long, value_name = "OUT.html")]
+        html: Option<PathBuf>,
     },
 }
 
@@ -303,6 +307,6 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             space,
             json,
         } => bench::run(&world, runs, space, json),
-        Command::Replay { file, json } => replay::run(&file, json),
+        Command::Replay { file, json, html } => replay::run(&file, json, html.as_deref()),
     }
 }

@@ -80,9 +80,27 @@ pub struct ReplaySummary {
     pub contact_count: u64,
 }
 
+/// One message of a recording, handed to [`read_recording`]'s callback in file order.
+#[derive(Debug, Clone, Copy)]
+pub struct RecordedMessage<'a> {
+    pub topic: &'a str,
+    /// Log time, ns since the Unix epoch ([`sim_time_s`] gives simulation time).
+    pub log_time_ns: u64,
+    /// The schema's name (e.g. `foxglove.FrameTransforms`); empty without a schema.
+    pub schema_name: &'a str,
+    /// The channel's message encoding (`protobuf`, `json`, `cdr`, …).
+    pub message_encoding: &'a str,
+    /// The message as recorded (protobuf, JSON or CDR, by topic).
+    pub data: &'a [u8],
+}
+
+/// What a message callback returns: `Err` stops reading there, with the reason.
+type OnMessage<'a> = dyn FnMut(RecordedMessage<'_>) -> Result<(), String> + 'a;
+
 /// Accumulates records in file order.
 #[derive(Default)]
-struct Scan {
+struct Scan<'a> {
+    on_message: Option<&'a mut OnMessage<'a>>,
     library: String,
     profile: String,
     schemas: HashMap<u16, (String, String)>,
@@ -96,7 +114,7 @@ struct Scan {
     footer: bool,
 }
 
-impl Scan {
+impl Scan<'_> {
     /// Applies one record outside or inside a chunk.
     fn apply(&mut self, record: Record<'_>) -> Result<(), String> {
         match record {
@@ -119,6 +137,15 @@ impl Scan {
                     .ok_or_else(|| format!("message on unknown channel {}", header.channel_id))?;
                 let (schema_name, schema_encoding) =
                     self.schemas.get(schema_id).cloned().unwrap_or_default();
+                if let Some(f) = self.on_message.as_mut() {
+                    f(RecordedMessage {
+                        topic,
+                        log_time_ns: header.log_time,
+                        schema_name: &schema_name,
+                        message_encoding: encoding,
+                        data: &data[..],
+                    })?;
+                }
                 let t = header.log_time;
                 let entry = self
                     .topics
@@ -139,7 +166,7 @@ impl Scan {
                 entry.last_log_time_ns = entry.last_log_time_ns.max(t);
                 entry.first_time_s = sim_time_s(entry.first_log_time_ns);
                 entry.last_time_s = sim_time_s(entry.last_log_time_ns);
-                if topic == topic::VERDICT {
+                if topic == topic::VERDICT && encoding == "json" {
                     let v: serde_json::Value = serde_json::from_slice(&data)
                         .map_err(|e| format!("{}: bad JSON: {e}", topic::VERDICT))?;
                     self.verdict = v.get("verdict").cloned();
@@ -213,61 +240,6 @@ fn records_of_chunk(body: &[u8]) -> Result<Vec<Record<'static>>, String> {
     Ok(out)
 }
 
-/// One message of an MCAP file, with what its channel says of it.
-pub struct McapMessage<'a> {
-    pub topic: &'a str,
-    /// The schema's name (e.g. `trajectory_msgs/msg/JointTrajectory`); empty without one.
-    pub schema_name: &'a str,
-    pub message_encoding: &'a str,
-    pub data: &'a [u8],
-}
-
-/// Every message of a complete MCAP file (a ROS 2 bag, say), in file order, read with the
-/// bounds of [`replay_summary`]: every record's length within the file, every chunk checked
-/// whole against its CRC before its records are used. A corrupt length is an error, never
-/// an allocation of its size.
-pub fn for_each_message(data: &[u8], mut f: impl FnMut(McapMessage)) -> Result<(), String> {
-    if !data.starts_with(mcap::MAGIC) {
-        return Err("no MCAP magic at the start".into());
-    }
-    let mut schemas: HashMap<u16, String> = HashMap::new();
-    let mut channels: HashMap<u16, (String, u16, String)> = HashMap::new();
-    let mut apply = |record: Record| -> Result<(), String> {
-        match record {
-            Record::Schema { header, .. } => {
-                schemas.insert(header.id, header.name);
-            }
-            Record::Channel(c) => {
-                channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
-            }
-            Record::Message { header, data } => {
-                let (topic, schema_id, encoding) = channels
-                    .get(&header.channel_id)
-                    .ok_or_else(|| format!("message on unknown channel {}", header.channel_id))?;
-                f(McapMessage {
-                    topic,
-                    schema_name: schemas.get(schema_id).map_or("", String::as_str),
-                    message_encoding: encoding,
-                    data: &data,
-                });
-            }
-            _ => {}
-        }
-        Ok(())
-    };
-    let options = LinearReaderOptions::default()
-        .with_emit_chunks(true)
-        .with_validate_data_section_crc(true)
-        .with_validate_summary_section_crc(true)
-        .with_record_length_limit(data.len());
-    for_each_record(options, data, |opcode, body| {
-        if opcode != op::CHUNK {
-            return apply(mcap::parse_record(opcode, body).map_err(|e| e.to_string())?);
-        }
-        records_of_chunk(body)?.into_iter().try_for_each(&mut apply)
-    })
-}
-
 /// In a chunk stored without compression, every record (opcode, u64 length, body) ends
 /// within the chunk. mcap's reader takes a record's length on trust there and subtracts it
 /// from what the chunk has left, which overflows on a corrupt length.
@@ -306,6 +278,25 @@ pub fn replay_summary(path: &Path) -> Result<ReplaySummary, RecordError> {
 
 /// [`replay_summary`] of a recording's bytes; `path` names it in errors.
 pub fn replay_summary_of(data: &[u8], path: &Path) -> Result<ReplaySummary, RecordError> {
+    scan(data, path, None)
+}
+
+/// Reads a recording's bytes like [`replay_summary_of`] and hands every message it holds to
+/// `on_message`, in file order; an `Err` from it stops reading there (the summary is then
+/// `truncated`, with the reason in `stopped_by`), as a corrupt chunk does.
+pub fn read_recording(
+    data: &[u8],
+    path: &Path,
+    mut on_message: impl FnMut(RecordedMessage<'_>) -> Result<(), String>,
+) -> Result<ReplaySummary, RecordError> {
+    scan(data, path, Some(&mut on_message))
+}
+
+fn scan<'a>(
+    data: &[u8],
+    path: &Path,
+    on_message: Option<&'a mut OnMessage<'a>>,
+) -> Result<ReplaySummary, RecordError> {
     let not_mcap = |reason: &str| RecordError::NotMcap {
         path: path.to_path_buf(),
         reason: reason.to_string(),
@@ -315,7 +306,10 @@ pub fn replay_summary_of(data: &[u8], path: &Path) -> Result<ReplaySummary, Reco
     if !data.starts_with(magic) && !magic.starts_with(data) {
         return Err(not_mcap("no MCAP magic at the start"));
     }
-    let mut scan = Scan::default();
+    let mut scan = Scan {
+        on_message,
+        ..Scan::default()
+    };
     let mut stopped_by = None;
     if data.len() >= magic.len() {
         let options = LinearReaderOptions::default()

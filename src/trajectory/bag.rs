@@ -6,14 +6,16 @@
 use std::collections::BTreeMap;
 use std::io::Cursor;
 
+use std::path::Path;
+
 use super::json::{from_message, to_message};
-use crate::record::for_each_message;
 use super::ros::{
     DISPLAY_TRAJECTORY, DisplayTrajectoryHead, JOINT_TRAJECTORY, JointTrajectory,
     joint_trajectory_schema,
 };
 use super::{Point, Trajectory, TrajectoryError, bad};
 use crate::planfile::PlanStep;
+use crate::record::read_recording;
 
 /// The topic `trussclimb plan --format ros2-bag` writes to unless told.
 pub const DEFAULT_TOPIC: &str = "/joint_trajectory";
@@ -30,20 +32,29 @@ fn message_type(schema: &str) -> Option<&'static str> {
 pub fn read(bytes: &[u8], topic: Option<&str>) -> Result<Trajectory, TrajectoryError> {
     // Per trajectory topic: its type, how many messages, and the last one's data.
     let mut topics: BTreeMap<String, (&'static str, usize, Vec<u8>)> = BTreeMap::new();
-    for_each_message(bytes, |m| {
+    // The recording reader: every length bounded, every chunk checked against its CRC.
+    let read = read_recording(bytes, Path::new("bag"), |m| {
         let Some(kind) = message_type(m.schema_name) else {
-            return;
+            return Ok(());
         };
-        if m.message_encoding != "cdr" {
-            return;
+        if m.message_encoding == "cdr" {
+            let e = topics
+                .entry(m.topic.to_string())
+                .or_insert((kind, 0, Vec::new()));
+            e.1 += 1;
+            e.2 = m.data.to_vec();
         }
-        let e = topics
-            .entry(m.topic.to_string())
-            .or_insert((kind, 0, Vec::new()));
-        e.1 += 1;
-        e.2 = m.data.to_vec();
-    })
-    .map_err(|e| bad(format!("not a readable MCAP file: {e}")))?;
+        Ok(())
+    });
+    let unreadable = |why: String| bad(format!("not a readable MCAP file: {why}"));
+    let summary = read.map_err(|e| match e {
+        crate::record::RecordError::NotMcap { reason, .. } => unreadable(reason),
+        other => unreadable(other.to_string()),
+    })?;
+    if summary.truncated {
+        let why = summary.stopped_by.unwrap_or_else(|| "it ends before its footer".into());
+        return Err(unreadable(format!("the bag is cut short or corrupt: {why}")));
+    }
     if topics.is_empty() {
         return Err(bad(format!(
             "no CDR message of type {JOINT_TRAJECTORY} or {DISPLAY_TRAJECTORY} in the bag"
