@@ -194,8 +194,9 @@ fn broken_urdfs_and_truncated_recordings_are_bad_input_with_exit_2() {
             urdf.replace("effort=\"80\"", "effort=\"nan\""),
         ),
         (
-            "wrong axis",
-            urdf.replace("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 1 0\"/>"),
+            // (Another axis is another robot, solved by the numerical IK: not bad input.)
+            "zero axis",
+            urdf.replace("<axis xyz=\"1 0 0\"/>", "<axis xyz=\"0 0 0\"/>"),
         ),
         ("no grasp frame", urdf.replace("g2_grasp", "g2_tip")),
         // Past f64's precision in the segment distances (it was judged clear of every pole).
