@@ -2,6 +2,8 @@
 //! bad input refused before anything runs, shards that partition the case list, JUnit that
 //! validates against a JUnit XSD, JSON Lines and recordings that survive a SIGKILL.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
@@ -325,39 +327,6 @@ proptest! {
     }
 }
 
-/// Plans paper-5d's S1 and writes `straight.json`: the same plan moving in a straight
-/// joint-space line from its first to its last sample, which hits a pole.
-fn straight_plan(dir: &Path) {
-    let out = trussclimb(
-        &[
-            "plan",
-            "paper-5d",
-            "--step",
-            "S1",
-            "--seed",
-            "2",
-            "--out",
-            "plan.json",
-        ],
-        dir,
-    );
-    assert_eq!(code(&out), Some(0), "{}", stderr(&out));
-    let text = std::fs::read_to_string(dir.join("plan.json")).unwrap();
-    let mut v: Value = serde_json::from_str(&text).unwrap();
-    let samples = v["steps"][0]["samples"].as_array().unwrap().clone();
-    let q = |s: &Value| -> Vec<f64> { serde_json::from_value(s["q"].clone()).unwrap() };
-    let (q0, q1) = (q(&samples[0]), q(&samples[samples.len() - 1]));
-    let straight: Vec<Value> = (0..=400)
-        .map(|k| {
-            let f = k as f64 / 400.0;
-            let q: Vec<f64> = q0.iter().zip(&q1).map(|(a, b)| a + (b - a) * f).collect();
-            serde_json::json!({"t": 8.0 * f, "q": q})
-        })
-        .collect();
-    v["steps"][0]["samples"] = straight.into();
-    std::fs::write(dir.join("straight.json"), v.to_string()).unwrap();
-}
-
 #[test]
 fn a_suite_runs_cases_in_parallel_with_junit_that_validates_and_verify_json_fields() {
     let dir = tempfile::tempdir().unwrap();
@@ -435,7 +404,7 @@ fn a_suite_runs_cases_in_parallel_with_junit_that_validates_and_verify_json_fiel
 #[test]
 fn a_failing_case_in_junit_names_the_contact_and_its_recording() {
     let dir = tempfile::tempdir().unwrap();
-    straight_plan(dir.path());
+    common::straight_plan(dir.path());
     let args = [
         "verify",
         "paper-5d",

@@ -1,5 +1,7 @@
 //! `trussclimb verify` end to end, as a user runs it.
 
+mod common;
+
 use std::process::Command;
 
 fn trussclimb(args: &[&str], dir: &std::path::Path) -> std::process::Output {
@@ -42,54 +44,9 @@ fn verify_passes_records_and_gives_byte_identical_recordings_for_equal_inputs() 
 #[test]
 fn verify_of_a_hand_made_plan_through_a_pole_fails_with_exit_1_and_bad_plans_exit_2() {
     let dir = tempfile::tempdir().unwrap();
-    let plan = trussclimb(
-        &[
-            "plan",
-            "paper-5d",
-            "--step",
-            "S1",
-            "--seed",
-            "2",
-            "--out",
-            "plan.json",
-        ],
-        dir.path(),
-    );
-    assert_eq!(
-        plan.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&plan.stderr)
-    );
+    common::straight_plan(dir.path());
     let text = std::fs::read_to_string(dir.path().join("plan.json")).unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    // Straight joint-space motion from the first to the last sample: the world's S1 is
-    // built so that this hits a pole.
-    let samples = v["steps"][0]["samples"].as_array().unwrap().clone();
-    let (q0, q1) = (
-        samples[0]["q"].clone(),
-        samples[samples.len() - 1]["q"].clone(),
-    );
-    let n = 400;
-    let straight: Vec<serde_json::Value> = (0..=n)
-        .map(|k| {
-            let f = k as f64 / n as f64;
-            let q: Vec<f64> = q0
-                .as_array()
-                .unwrap()
-                .iter()
-                .zip(q1.as_array().unwrap())
-                .map(|(a, b)| a.as_f64().unwrap() * (1.0 - f) + b.as_f64().unwrap() * f)
-                .collect();
-            serde_json::json!({"t": 8.0 * f, "q": q})
-        })
-        .collect();
-    v["steps"][0]["samples"] = serde_json::json!(straight);
-    std::fs::write(
-        dir.path().join("straight.json"),
-        serde_json::to_string(&v).unwrap(),
-    )
-    .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     let out = trussclimb(
         &[
             "verify",

@@ -2,6 +2,8 @@
 //! self-contained file whose data is the recording's, thinned as docs/report.md says. What a
 //! browser shows is checked by tools/browser-check.sh.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -138,54 +140,10 @@ fn a_missing_recording_is_bad_input_naming_the_file() {
     assert!(!dir.path().join("x.html").exists());
 }
 
-/// A plan for paper-5d's S1 that goes straight through a pole (tests/cli_verify.rs).
-fn plan_through_a_pole(dir: &Path) {
-    let out = trussclimb(
-        &[
-            "plan",
-            "paper-5d",
-            "--step",
-            "S1",
-            "--seed",
-            "2",
-            "--out",
-            "plan.json",
-        ],
-        dir,
-    );
-    assert_eq!(out.status.code(), Some(0));
-    let text = std::fs::read_to_string(dir.join("plan.json")).unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let samples = v["steps"][0]["samples"].as_array().unwrap().clone();
-    let q = |s: &serde_json::Value| -> Vec<f64> {
-        s["q"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect()
-    };
-    let (q0, q1) = (q(&samples[0]), q(&samples[samples.len() - 1]));
-    let n = 400;
-    let straight: Vec<serde_json::Value> = (0..=n)
-        .map(|k| {
-            let f = k as f64 / n as f64;
-            let q: Vec<f64> = q0
-                .iter()
-                .zip(&q1)
-                .map(|(a, b)| a * (1.0 - f) + b * f)
-                .collect();
-            serde_json::json!({"t": 8.0 * f, "q": q})
-        })
-        .collect();
-    v["steps"][0]["samples"] = serde_json::json!(straight);
-    std::fs::write(dir.join("straight.json"), v.to_string()).unwrap();
-}
-
 #[test]
 fn verify_html_and_the_suites_html_dir_write_pages_of_failing_runs_and_an_index() {
     let dir = tempfile::tempdir().unwrap();
-    plan_through_a_pole(dir.path());
+    common::straight_plan(dir.path());
     let out = trussclimb(
         &[
             "verify",

@@ -117,3 +117,36 @@ pub fn pole_shape(p: &Pole) -> (Box<dyn PShape>, Isometry3<f64>) {
         ),
     }
 }
+
+/// Plans paper-5d's S1 (seed 2) into `dir/plan.json` and writes `dir/straight.json`: the
+/// same plan moving in a straight joint-space line from its first to its last sample over
+/// 8 s, which the world is built to make hit a pole.
+pub fn straight_plan(dir: &std::path::Path) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+        .args(["plan", "paper-5d", "--step", "S1", "--seed", "2"])
+        .args(["--out", "plan.json"])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let text = std::fs::read_to_string(dir.join("plan.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let samples = v["steps"][0]["samples"].as_array().unwrap().clone();
+    let q = |s: &serde_json::Value| -> Vec<f64> { serde_json::from_value(s["q"].clone()).unwrap() };
+    let (q0, q1) = (q(&samples[0]), q(&samples[samples.len() - 1]));
+    let n = 400;
+    let straight: Vec<serde_json::Value> = (0..=n)
+        .map(|k| {
+            let f = k as f64 / n as f64;
+            let q: Vec<f64> = q0
+                .iter()
+                .zip(&q1)
+                .map(|(a, b)| a * (1.0 - f) + b * f)
+                .collect();
+            serde_json::json!({"t": 8.0 * f, "q": q})
+        })
+        .collect();
+    v["steps"][0]["samples"] = straight.into();
+    std::fs::write(dir.join("straight.json"), v.to_string()).unwrap();
+}
