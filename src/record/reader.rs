@@ -233,11 +233,32 @@ fn records_of_chunk(body: &[u8]) -> Result<Vec<Record<'static>>, String> {
         );
     let mut out = Vec::new();
     for_each_record(options, &stream, |opcode, data| {
-        let record = mcap::parse_record(opcode, data).map_err(|e| e.to_string())?;
+        let record = parse_record(opcode, data)?;
         out.push(record.into_owned());
         Ok(())
     })?;
     Ok(out)
+}
+
+/// mcap's `parse_record`, with the one layout it slices without checking checked first: an
+/// attachment's body must hold its header, its data length and the 4-byte CRC after them.
+fn parse_record(opcode: u8, body: &[u8]) -> Result<Record<'_>, String> {
+    if opcode == op::ATTACHMENT && !attachment_fits(body) {
+        return Err("an attachment record is shorter than its header and CRC".into());
+    }
+    mcap::parse_record(opcode, body).map_err(|e| e.to_string())
+}
+
+/// An attachment's body is log and create time (2 × u64), name and media type (each a u32
+/// length and its bytes), the data's u64 length, the data and a u32 CRC.
+fn attachment_fits(body: &[u8]) -> bool {
+    let string_end = |at: usize| -> Option<usize> {
+        let len = body.get(at..at + 4)?;
+        let len = u32::from_le_bytes(len.try_into().ok()?) as usize;
+        at.checked_add(4)?.checked_add(len)
+    };
+    let header_end = string_end(16).and_then(string_end);
+    header_end.is_some_and(|end| end.saturating_add(8 + 4) <= body.len())
 }
 
 /// In a chunk stored without compression, every record (opcode, u64 length, body) ends
@@ -245,7 +266,7 @@ fn records_of_chunk(body: &[u8]) -> Result<Vec<Record<'static>>, String> {
 /// from what the chunk has left, which overflows on a corrupt length.
 fn uncompressed_records_fit(body: &[u8]) -> Result<(), String> {
     let Record::Chunk { header, data } =
-        mcap::parse_record(op::CHUNK, body).map_err(|e| e.to_string())?
+        parse_record(op::CHUNK, body)?
     else {
         return Err("not a chunk".into());
     };
@@ -320,7 +341,7 @@ fn scan<'a>(
             .with_record_length_limit(data.len());
         let result = for_each_record(options, data, |opcode, body| {
             if opcode != op::CHUNK {
-                return scan.apply(mcap::parse_record(opcode, body).map_err(|e| e.to_string())?);
+                return scan.apply(parse_record(opcode, body)?);
             }
             // A chunk counts only if it decodes whole.
             let records =
