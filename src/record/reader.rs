@@ -265,9 +265,7 @@ fn attachment_fits(body: &[u8]) -> bool {
 /// within the chunk. mcap's reader takes a record's length on trust there and subtracts it
 /// from what the chunk has left, which overflows on a corrupt length.
 fn uncompressed_records_fit(body: &[u8]) -> Result<(), String> {
-    let Record::Chunk { header, data } =
-        parse_record(op::CHUNK, body)?
-    else {
+    let Record::Chunk { header, data } = parse_record(op::CHUNK, body)? else {
         return Err("not a chunk".into());
     };
     if !header.compression.is_empty() {

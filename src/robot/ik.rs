@@ -125,32 +125,7 @@ impl IkModel {
         let zero = vec![0.0; dof];
         let mut poses = vec![Isometry3::identity(); n_links];
         tree.poses_into(&zero, &mut poses);
-        // Walk from the tip back to the root to get the chain's joints in order.
-        let parent_edge = |link: usize| tree.order.iter().find(|(l, ..)| *l == link);
-        let mut chain = Vec::new();
-        let mut link = tip_link;
-        while let Some((l, parent, edge, _)) = parent_edge(link) {
-            match edge {
-                Edge::Forward { axis, joint, .. } => chain.push((
-                    *joint,
-                    poses[*l] * axis.into_inner(),
-                    poses[*l].translation.vector,
-                    1.0,
-                )),
-                Edge::Reversed { axis, joint, .. } => chain.push((
-                    *joint,
-                    poses[*parent] * axis.into_inner(),
-                    poses[*parent].translation.vector,
-                    -1.0,
-                )),
-                _ => {}
-            }
-            link = *parent;
-        }
-        if link != tree.root {
-            return Err("the grasp frames are not connected".into());
-        }
-        chain.reverse();
+        let chain = chain_at_zero(tree, &poses, tip_link)?;
         if chain.len() != dof {
             return Err(format!(
                 "{dof} actuated joints but {} between the grasp frames",
@@ -166,34 +141,7 @@ impl IkModel {
                 ));
             }
         };
-        let mut screws = Vec::new();
-        let mut t_heights = Vec::new();
-        for ((joint, axis, p, dir_sign), kind_c) in chain.iter().zip(pattern) {
-            let axis = Unit::new_normalize(*axis * *dir_sign);
-            if p.x.abs() > 1e-9 || p.y.abs() > 1e-9 {
-                return Err("at zero configuration every joint must lie on the base z axis".into());
-            }
-            let canonical = if *kind_c == b'I' {
-                Vector3::z()
-            } else {
-                Vector3::x()
-            };
-            let c = axis.dot(&canonical);
-            if (c.abs() - 1.0).abs() > 1e-9 {
-                return Err(format!(
-                    "joint #{}: the {} pattern needs I-joints along the link (z) and T-joints along x",
-                    joint,
-                    std::str::from_utf8(pattern).unwrap_or("")
-                ));
-            }
-            if *kind_c == b'T' {
-                t_heights.push(p.z);
-            }
-            screws.push(Screw {
-                joint: *joint,
-                sign: c.signum(),
-            });
-        }
+        let (screws, t_heights) = screws_of(&chain, pattern)?;
         let tip0 = poses[tip_link];
         let h = [t_heights[0], t_heights[1], t_heights[2]];
         let l4 = (tip0.translation.vector - Vector3::new(0.0, 0.0, h[2])).norm();
@@ -477,4 +425,82 @@ pub(super) fn reproduces(got: &Isometry3<f64>, target: &Isometry3<f64>) -> bool 
     );
     let dr = (rg.matrix() - rt.matrix()).abs().max();
     dp <= ACCEPT_TOL && dr <= ACCEPT_TOL_ROT
+}
+
+/// A joint of the chain at the zero configuration: its index, its axis and position in the
+/// root's frame, and +1 or −1 as the tree walks it forward or reversed.
+struct ChainJoint {
+    joint: usize,
+    axis: Vector3<f64>,
+    at: Vector3<f64>,
+    sign: f64,
+}
+
+/// The chain's actuated joints from the root to `tip_link`, in order, at the zero
+/// configuration (`poses`).
+fn chain_at_zero(
+    tree: &RootedTree,
+    poses: &[Isometry3<f64>],
+    tip_link: usize,
+) -> Result<Vec<ChainJoint>, String> {
+    let parent_edge = |link: usize| tree.order.iter().find(|(l, ..)| *l == link);
+    let mut chain = Vec::new();
+    let mut link = tip_link;
+    while let Some((l, parent, edge, _)) = parent_edge(link) {
+        let (joint, pose, axis, sign) = match edge {
+            Edge::Forward { axis, joint, .. } => (*joint, poses[*l], axis, 1.0),
+            Edge::Reversed { axis, joint, .. } => (*joint, poses[*parent], axis, -1.0),
+            _ => {
+                link = *parent;
+                continue;
+            }
+        };
+        chain.push(ChainJoint {
+            joint,
+            axis: pose * axis.into_inner(),
+            at: pose.translation.vector,
+            sign,
+        });
+        link = *parent;
+    }
+    if link != tree.root {
+        return Err("the grasp frames are not connected".into());
+    }
+    chain.reverse();
+    Ok(chain)
+}
+
+/// Each joint's screw (joint index and the sign of its axis against the canonical one) for a
+/// chain of the built-in `pattern` (`I`: along the link, z; `T`: across it, x), with every
+/// joint on the base z axis at zero; and the heights of the T-joints.
+fn screws_of(chain: &[ChainJoint], pattern: &[u8]) -> Result<(Vec<Screw>, Vec<f64>), String> {
+    let mut screws = Vec::new();
+    let mut t_heights = Vec::new();
+    for (j, kind) in chain.iter().zip(pattern) {
+        let axis = Unit::new_normalize(j.axis * j.sign);
+        if j.at.x.abs() > 1e-9 || j.at.y.abs() > 1e-9 {
+            return Err("at zero configuration every joint must lie on the base z axis".into());
+        }
+        let canonical = if *kind == b'I' {
+            Vector3::z()
+        } else {
+            Vector3::x()
+        };
+        let c = axis.dot(&canonical);
+        if (c.abs() - 1.0).abs() > 1e-9 {
+            return Err(format!(
+                "joint #{}: the {} pattern needs I-joints along the link (z) and T-joints along x",
+                j.joint,
+                std::str::from_utf8(pattern).unwrap_or("")
+            ));
+        }
+        if *kind == b'T' {
+            t_heights.push(j.at.z);
+        }
+        screws.push(Screw {
+            joint: j.joint,
+            sign: c.signum(),
+        });
+    }
+    Ok((screws, t_heights))
 }

@@ -52,8 +52,12 @@ pub fn read(bytes: &[u8], topic: Option<&str>) -> Result<Trajectory, TrajectoryE
         other => unreadable(other.to_string()),
     })?;
     if summary.truncated {
-        let why = summary.stopped_by.unwrap_or_else(|| "it ends before its footer".into());
-        return Err(unreadable(format!("the bag is cut short or corrupt: {why}")));
+        let why = summary
+            .stopped_by
+            .unwrap_or_else(|| "it ends before its footer".into());
+        return Err(unreadable(format!(
+            "the bag is cut short or corrupt: {why}"
+        )));
     }
     if topics.is_empty() {
         return Err(bad(format!(
