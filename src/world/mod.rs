@@ -1,10 +1,13 @@
-//! The truss world: poles, footholds (eq. 2–3), steps and climbs, loaded from TOML with
-//! errors that name the file, the line and the item (the format: docs/world-format.md).
+//! The truss world: poles (given as such, or as the members between nodes), footholds
+//! (eq. 2–3), steps and climbs, loaded from TOML with errors that name the file, the line
+//! and the item (the format: docs/world-format.md).
 
 mod frame;
 mod parse;
+mod truss;
 
 pub use frame::{grasp_frame, grasp_rotation};
+pub use truss::COINCIDENT_M;
 
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 use serde::Serialize;

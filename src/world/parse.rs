@@ -1,6 +1,7 @@
 //! World TOML → [`World`]: serde with `deny_unknown_fields`, every value [`Spanned`] so
 //! each error maps to its 1-based line and names its item.
 
+use super::truss::{self, RawMember, RawNode};
 use super::{
     Climb, ClimbStep, Foothold, Gripper, Pole, PoleShape, RobotConfig, RobotSource, Step, World,
     WorldError, grasp_frame,
@@ -20,6 +21,10 @@ struct RawWorld {
     robot: Spanned<toml::Value>,
     #[serde(default)]
     poles: Vec<Spanned<RawPole>>,
+    #[serde(default)]
+    nodes: Vec<Spanned<RawNode>>,
+    #[serde(default)]
+    members: Vec<Spanned<RawMember>>,
     #[serde(default)]
     footholds: Vec<Spanned<RawFoothold>>,
     #[serde(default)]
@@ -84,6 +89,8 @@ struct RawClimb {
 #[serde(default)]
 struct Skeleton {
     poles: Vec<Spanned<Ident>>,
+    nodes: Vec<Spanned<Ident>>,
+    members: Vec<Spanned<Ident>>,
     footholds: Vec<Spanned<Ident>>,
     steps: Vec<Spanned<Ident>>,
     climbs: Vec<Spanned<Ident>>,
@@ -95,7 +102,7 @@ struct Ident {
 }
 
 /// The file being parsed: turns byte spans into lines and builds errors.
-struct Source<'a> {
+pub(super) struct Source<'a> {
     text: &'a str,
     path: &'a str,
     /// Byte offset of every newline, ascending: a line lookup is a binary search, not a
@@ -114,12 +121,12 @@ impl<'a> Source<'a> {
     }
 
     /// The 1-based line of byte `offset`.
-    fn line(&self, offset: usize) -> usize {
+    pub(super) fn line(&self, offset: usize) -> usize {
         let end = offset.min(self.text.len());
         1 + self.newlines.partition_point(|&i| i < end)
     }
 
-    fn error(&self, span: Range<usize>, item: &str, message: String) -> WorldError {
+    pub(super) fn error(&self, span: Range<usize>, item: &str, message: String) -> WorldError {
         WorldError {
             file: self.path.to_string(),
             line: self.line(span.start),
@@ -149,7 +156,7 @@ impl<'a> Source<'a> {
 }
 
 /// `pole "A"`, or `pole #2` (1-based) when the item has no usable id.
-fn item_name(kind: &str, index: usize, id: Option<&str>) -> String {
+pub(super) fn item_name(kind: &str, index: usize, id: Option<&str>) -> String {
     match id {
         Some(id) if !id.is_empty() => format!("{kind} {id:?}"),
         _ => format!("{kind} #{}", index + 1),
@@ -162,6 +169,8 @@ fn item_spans(text: &str) -> Vec<(Range<usize>, String)> {
     let skeleton: Skeleton = toml::from_str(text).unwrap_or_default();
     let kinds = [
         ("pole", &skeleton.poles),
+        ("node", &skeleton.nodes),
+        ("member", &skeleton.members),
         ("foothold", &skeleton.footholds),
         ("step", &skeleton.steps),
         ("climb", &skeleton.climbs),
@@ -194,7 +203,11 @@ pub(super) fn parse(text: &str, path: &str, base_dir: &Path) -> Result<World, Wo
     };
 
     let (robot, robot_config) = robot_table(&src, &raw.robot, base_dir)?;
-    let poles = poles(&src, &raw.poles)?;
+    // Pole and member ids share one namespace: a member is a pole.
+    let mut pole_ids = HashMap::new();
+    let mut poles = poles(&src, &raw.poles, &mut pole_ids)?;
+    let members = truss::members(&src, &raw.nodes, &raw.members, &poles, &mut pole_ids)?;
+    poles.extend(members);
     let footholds = footholds(&src, &raw.footholds, &poles)?;
     let index = FootholdIndex::new(&footholds);
     let steps = steps(&src, &raw.steps, &index)?;
@@ -298,7 +311,7 @@ fn robot_source(
 }
 
 /// Rejects empty and duplicate ids; `seen` maps ids to the line they were first defined on.
-fn check_id(
+pub(super) fn check_id(
     src: &Source,
     id: &Spanned<String>,
     item: &str,
@@ -321,7 +334,12 @@ fn check_id(
     Ok(())
 }
 
-fn finite(src: &Source, v: &Spanned<f64>, key: &str, item: &str) -> Result<f64, WorldError> {
+pub(super) fn finite(
+    src: &Source,
+    v: &Spanned<f64>,
+    key: &str,
+    item: &str,
+) -> Result<f64, WorldError> {
     let x = *v.get_ref();
     if x.is_finite() {
         Ok(x)
@@ -330,7 +348,7 @@ fn finite(src: &Source, v: &Spanned<f64>, key: &str, item: &str) -> Result<f64, 
     }
 }
 
-fn finite3(
+pub(super) fn finite3(
     src: &Source,
     v: &Spanned<[f64; 3]>,
     key: &str,
@@ -344,7 +362,12 @@ fn finite3(
     }
 }
 
-fn positive(src: &Source, v: &Spanned<f64>, key: &str, item: &str) -> Result<f64, WorldError> {
+pub(super) fn positive(
+    src: &Source,
+    v: &Spanned<f64>,
+    key: &str,
+    item: &str,
+) -> Result<f64, WorldError> {
     let x = finite(src, v, key, item)?;
     if x > 0.0 {
         Ok(x)
@@ -358,24 +381,17 @@ fn positive(src: &Source, v: &Spanned<f64>, key: &str, item: &str) -> Result<f64
 /// planner's f64 segment distances lose their precision too (a 1e30 m pole).
 pub const MAX_EXTENT_M: f64 = 1000.0;
 
-fn poles(src: &Source, raw: &[Spanned<RawPole>]) -> Result<Vec<Pole>, WorldError> {
-    let mut seen = HashMap::new();
+fn poles(
+    src: &Source,
+    raw: &[Spanned<RawPole>],
+    seen: &mut HashMap<String, usize>,
+) -> Result<Vec<Pole>, WorldError> {
     let mut out = Vec::with_capacity(raw.len());
     for (i, spanned) in raw.iter().enumerate() {
         let r = spanned.get_ref();
         let item = item_name("pole", i, Some(r.id.get_ref()));
-        check_id(src, &r.id, &item, &mut seen)?;
-        let shape = match r.shape.get_ref().as_str() {
-            "cylinder" => PoleShape::Cylinder,
-            "square" => PoleShape::Square,
-            other => {
-                return Err(src.error(
-                    r.shape.span(),
-                    &item,
-                    format!("shape {other:?} is unknown (expected \"cylinder\" or \"square\")"),
-                ));
-            }
-        };
+        check_id(src, &r.id, &item, seen)?;
+        let (shape, roll) = section(src, &r.shape, &r.roll_deg, &item)?;
         let p0 = finite3(src, &r.p0, "p0", &item)?;
         let d = finite3(src, &r.dir, "dir", &item)?;
         // Scaling by the largest component first keeps the norm finite for any finite dir.
@@ -395,25 +411,8 @@ fn poles(src: &Source, raw: &[Spanned<RawPole>]) -> Result<Vec<Pole>, WorldError
             } else {
                 r.length.span()
             };
-            return Err(src.error(
-                span,
-                &item,
-                format!(
-                    "the pole reaches {reach:?} m along an axis and is {size:?} m thick: a world lies within {MAX_EXTENT_M} m of its origin (rapier simulates in f32, 0.06 mm steps at 1 km)"
-                ),
-            ));
+            return Err(src.error(span, &item, too_far("pole", reach, size)));
         }
-        let roll = match (&r.roll_deg, shape) {
-            (None, _) => 0.0,
-            (Some(roll), PoleShape::Square) => finite(src, roll, "roll_deg", &item)?.to_radians(),
-            (Some(roll), PoleShape::Cylinder) => {
-                return Err(src.error(
-                    roll.span(),
-                    &item,
-                    "roll_deg given for a cylinder: only square poles have a roll".into(),
-                ));
-            }
-        };
         out.push(Pole {
             id: r.id.get_ref().clone(),
             shape,
@@ -426,6 +425,46 @@ fn poles(src: &Source, raw: &[Spanned<RawPole>]) -> Result<Vec<Pole>, WorldError
         });
     }
     Ok(out)
+}
+
+/// The message for a pole or member (`kind`) beyond [`MAX_EXTENT_M`].
+pub(super) fn too_far(kind: &str, reach: f64, size: f64) -> String {
+    format!(
+        "the {kind} reaches {reach:?} m along an axis and is {size:?} m thick: a world lies within {MAX_EXTENT_M} m of its origin (rapier simulates in f32, 0.06 mm steps at 1 km)"
+    )
+}
+
+/// A pole's or member's cross-section: its shape, and the roll (radians) a square one may
+/// have.
+pub(super) fn section(
+    src: &Source,
+    shape: &Spanned<String>,
+    roll_deg: &Option<Spanned<f64>>,
+    item: &str,
+) -> Result<(PoleShape, f64), WorldError> {
+    let shape_value = match shape.get_ref().as_str() {
+        "cylinder" => PoleShape::Cylinder,
+        "square" => PoleShape::Square,
+        other => {
+            return Err(src.error(
+                shape.span(),
+                item,
+                format!("shape {other:?} is unknown (expected \"cylinder\" or \"square\")"),
+            ));
+        }
+    };
+    let roll = match (roll_deg, shape_value) {
+        (None, _) => 0.0,
+        (Some(roll), PoleShape::Square) => finite(src, roll, "roll_deg", item)?.to_radians(),
+        (Some(roll), PoleShape::Cylinder) => {
+            return Err(src.error(
+                roll.span(),
+                item,
+                "roll_deg given for a cylinder: only square poles have a roll".into(),
+            ));
+        }
+    };
+    Ok((shape_value, roll))
 }
 
 fn footholds(
