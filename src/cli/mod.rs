@@ -6,6 +6,7 @@
 mod bench;
 mod check;
 mod html;
+mod import;
 mod plan;
 mod recording;
 mod replay;
@@ -112,6 +113,11 @@ pub enum Command {
         #[command(subcommand)]
         command: ReportCommand,
     },
+    /// Convert a structural model's node and member tables (CSV) into a world TOML.
+    ///
+    /// The world written holds the nodes and members (each member the pole between its two
+    /// nodes) and loads with `check`; footholds and steps are added by hand.
+    Import(import::CsvImportArgs),
     /// Summarise an MCAP recording (topics, counts, verdict); tolerates truncated files.
     Replay {
         file: PathBuf,
@@ -307,6 +313,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             space,
             json,
         } => bench::run(&world, runs, space, json),
+        Command::Import(args) => import::run(&args),
         Command::Replay { file, json, html } => replay::run(&file, json, html.as_deref()),
     }
 }
