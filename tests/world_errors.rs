@@ -121,6 +121,61 @@ const CASES: &[(&str, &str, &str)] = &[
         r#"foothold "F7" does not exist"#,
     ),
     ("climb_short_step", r#"climb "C1""#, "invalid length 2"),
+    (
+        "member_unknown_node",
+        r#"member "B""#,
+        r#"node "B9" does not exist"#,
+    ),
+    (
+        "member_zero_length",
+        r#"member "B""#,
+        r#"nodes "B0" and "B2" are 0.0 m apart"#,
+    ),
+    (
+        "duplicate_node_id",
+        r#"node "B0""#,
+        "duplicate id \"B0\" (first defined on line 14)",
+    ),
+    (
+        "member_id_is_pole_id",
+        r#"member "A""#,
+        "duplicate id \"A\" (first defined on line 6)",
+    ),
+    (
+        "duplicate_member_id",
+        r#"member "B""#,
+        "duplicate id \"B\" (first defined on line 22)",
+    ),
+    (
+        "member_coincides_member",
+        r#"member "X""#,
+        r#"coincides with member "B": the same segment, in either direction, within 1e-6 m"#,
+    ),
+    (
+        "member_coincides_pole",
+        r#"member "X""#,
+        r#"coincides with pole "A""#,
+    ),
+    (
+        "nan_node",
+        r#"node "B0""#,
+        "p = [0.0, NaN, 0.0] is not finite",
+    ),
+    (
+        "unknown_member_key",
+        r#"member "B""#,
+        "unknown key `rol_deg`, expected one of `id`, `from`, `to`, `shape`, `size`, `roll_deg`",
+    ),
+    (
+        "member_far_node",
+        r#"member "B""#,
+        "the member reaches 1500.0 m along an axis",
+    ),
+    (
+        "member_roll_on_cylinder",
+        r#"member "B""#,
+        "only square poles have a roll",
+    ),
     ("unknown_robot", "world", r#"robot "climbot7d" is unknown"#),
     (
         "robot_not_urdf",

@@ -61,10 +61,12 @@ pub enum Units {
 }
 
 impl Units {
-    fn metres(self) -> f64 {
+    /// What a table's number is divided by to give metres (a division, so that 60 mm is
+    /// the same f64 as 0.06 m).
+    fn per_metre(self) -> f64 {
         match self {
             Units::M => 1.0,
-            Units::Mm => 1e-3,
+            Units::Mm => 1000.0,
         }
     }
 
@@ -77,9 +79,9 @@ impl Units {
 }
 
 pub fn run(args: &CsvImportArgs) -> Result<ExitCode> {
-    let scale = args.units.metres();
-    let nodes = read_nodes(&args.nodes, scale)?;
-    let members = read_members(&args.members, scale)?;
+    let per_metre = args.units.per_metre();
+    let nodes = read_nodes(&args.nodes, per_metre)?;
+    let members = read_members(&args.members, per_metre)?;
     let name = match &args.name {
         Some(name) => name.clone(),
         None => args
@@ -126,14 +128,14 @@ struct MemberRow {
     line: u64,
 }
 
-fn read_nodes(path: &Path, scale: f64) -> Result<Vec<NodeRow>> {
+fn read_nodes(path: &Path, per_metre: f64) -> Result<Vec<NodeRow>> {
     let table = Table::read(path, &["id", "x", "y", "z"], &[])?;
     let mut ids = HashMap::new();
     let mut out = Vec::with_capacity(table.rows.len());
     for row in table.rows() {
         let id = row.text("id")?;
         row.unique(&mut ids, "node", id)?;
-        let p = [row.number("x")?, row.number("y")?, row.number("z")?].map(|x| x * scale);
+        let p = [row.number("x")?, row.number("y")?, row.number("z")?].map(|x| x / per_metre);
         out.push(NodeRow {
             id: id.to_string(),
             p,
@@ -143,7 +145,7 @@ fn read_nodes(path: &Path, scale: f64) -> Result<Vec<NodeRow>> {
     Ok(out)
 }
 
-fn read_members(path: &Path, scale: f64) -> Result<Vec<MemberRow>> {
+fn read_members(path: &Path, per_metre: f64) -> Result<Vec<MemberRow>> {
     let required = ["id", "from", "to", "shape", "size"];
     let table = Table::read(path, &required, &["roll_deg"])?;
     let mut ids = HashMap::new();
@@ -160,7 +162,7 @@ fn read_members(path: &Path, scale: f64) -> Result<Vec<MemberRow>> {
             id: id.to_string(),
             from: row.text("from")?.to_string(),
             to: row.text("to")?.to_string(),
-            size: row.number("size")? * scale,
+            size: row.number("size")? / per_metre,
             shape,
             roll_deg,
             line: row.line,
