@@ -188,9 +188,9 @@ fn paper_5d_as_nodes_and_members_checks_and_plans_as_the_original() {
         let a = plan("paper-5d", &dir.path().join("a.json"));
         let b = plan(truss, &dir.path().join("b.json"));
         assert_eq!(a.len(), 5);
-        let a = serde_json::to_value(a).unwrap();
-        let b = serde_json::to_value(b).unwrap();
-        assert_close(&a, &b, &format!("seed {seed}"));
+        // The same samples, bit for bit: a member's direction, recomputed from its nodes,
+        // normalises to the pole's.
+        assert!(a == b, "seed {seed}: the plans differ");
     }
 }
 
@@ -232,7 +232,7 @@ fn a_large_lattice_loads_and_a_doubled_member_in_it_is_found() {
     let world = World::from_str(&text, "lattice.toml", Path::new(".")).unwrap();
     let elapsed = start.elapsed();
     assert_eq!(world.poles.len(), 30 * 30 * 10 + 2 * 29 * 30 * 11);
-    // Loading is linear in the members: far below a second for 28 000 of them.
+    // Linear in the members: the coincidence test looks in neighbouring grid cells only.
     assert!(elapsed.as_secs_f64() < 5.0, "{elapsed:?}");
     let shifted = COINCIDENT_M / 2.0;
     let doubled = format!(
@@ -295,4 +295,21 @@ proptest! {
             prop_assert!(e.line >= 1, "{}", e);
         }
     }
+}
+
+/// The nodes/members listing in docs/world-format.md gives the example world's poles A and
+/// B.
+#[test]
+fn the_documented_nodes_and_members_are_the_example_poles() {
+    let doc = std::fs::read_to_string(root().join("docs/world-format.md")).unwrap();
+    let listing = doc
+        .split("## `[[nodes]]` and `[[members]]`")
+        .nth(1)
+        .and_then(|s| s.split("```toml\n").nth(1))
+        .and_then(|s| s.split("```").next())
+        .expect("world-format.md lists nodes and members in a ```toml block");
+    let example = World::load(root().join("docs/examples/world.toml").to_str().unwrap()).unwrap();
+    let text = format!("name = \"doc\"\nrobot = \"climbot5d\"\n{listing}");
+    let truss = World::from_str(&text, "doc.toml", root()).unwrap();
+    assert_same_poles(&example.poles[..2], &truss.poles);
 }
