@@ -145,6 +145,16 @@ fn a_urdf_robot_is_named_relative_to_the_world_folder() {
     );
     let check = trussclimb(dir.path(), &["check", "out/t.toml"]);
     assert_eq!(check.status.code(), Some(0), "{}", stderr(&check));
+    std::fs::write(dir.path().join("robot.urdf"), "<robot name=\"r\"/>").unwrap();
+    let out = trussclimb(dir.path(), &args);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("--robot robot.urdf: "),
+        "{}",
+        stderr(&out)
+    );
+    let kept = std::fs::read_to_string(dir.path().join("out/t.toml")).unwrap();
+    assert_eq!(kept, text, "a failed import leaves --out as it was");
 }
 
 /// Each bad table: exit 2, stderr naming the file, line (and column), the output untouched.

@@ -1,6 +1,6 @@
 //! `trussclimb import`: the node and member tables a structural model exports (CSV) → a
-//! world TOML in nodes/members form. The world is loaded before it is written, and a
-//! problem it has is reported at the CSV row it came from.
+//! world TOML in nodes/members form. The world and its robot are loaded before it is
+//! written, and a problem of the world is reported at the CSV row it came from.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -9,7 +9,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, ValueEnum};
 
-use super::write_atomic;
+use super::{load_robot, write_atomic};
 use trussclimb::world::{World, WorldError};
 
 const EXAMPLE: &str = "\
@@ -94,8 +94,9 @@ pub fn run(args: &CsvImportArgs) -> Result<ExitCode> {
     let robot = robot_entry(&args.robot, &args.out)?;
     let (text, origins) = world_text(&name, &robot, &nodes, &members, args);
     let out_name = args.out.display().to_string();
-    World::from_str(&text, &out_name, folder(&args.out))
+    let world = World::from_str(&text, &out_name, folder(&args.out))
         .map_err(|e| at_row(&e, &origins, &args.robot))?;
+    load_robot(&world).with_context(|| format!("--robot {}", args.robot))?;
     write_atomic(&args.out, text.as_bytes())?;
     println!(
         "{out_name}: {} nodes, {} members; add footholds and steps to plan on it",

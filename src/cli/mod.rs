@@ -244,12 +244,18 @@ impl PlannerArgs {
 pub fn load(world: &Option<String>) -> Result<(World, Robot)> {
     let spec = world.as_deref().unwrap_or(trussclimb::world::DEFAULT_WORLD);
     let w = World::load(spec).map_err(anyhow::Error::new)?;
-    let packages = PACKAGE_PATHS.get().map_or(&[][..], Vec::as_slice);
-    let robot = Robot::load(&w.robot, &w.robot_config, packages)?;
+    let robot = load_robot(&w)?;
     // Once per robot, as part of loading it, not inside the first plan's time (12 ms for
     // Climbot-6D).
     trussclimb::collision::structural::prove_self_pairs(&robot);
     Ok((w, robot))
+}
+
+/// The robot a world names, its `package://` meshes searched in `--package-path` and
+/// `ROS_PACKAGE_PATH`.
+pub fn load_robot(world: &World) -> Result<Robot> {
+    let packages = PACKAGE_PATHS.get().map_or(&[][..], Vec::as_slice);
+    Ok(Robot::load(&world.robot, &world.robot_config, packages)?)
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, then rename.
