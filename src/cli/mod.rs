@@ -6,6 +6,7 @@
 mod bench;
 mod check;
 mod html;
+mod import;
 mod plan;
 mod recording;
 mod replay;
@@ -112,6 +113,11 @@ pub enum Command {
         #[command(subcommand)]
         command: ReportCommand,
     },
+    /// Convert a structural model's node and member tables (CSV) into a world TOML.
+    ///
+    /// The world written holds the nodes and members (each member the pole between its two
+    /// nodes) and loads with `check`; footholds and steps are added by hand.
+    Import(import::CsvImportArgs),
     /// Summarise an MCAP recording (topics, counts, verdict); tolerates truncated files.
     Replay {
         file: PathBuf,
@@ -238,12 +244,18 @@ impl PlannerArgs {
 pub fn load(world: &Option<String>) -> Result<(World, Robot)> {
     let spec = world.as_deref().unwrap_or(trussclimb::world::DEFAULT_WORLD);
     let w = World::load(spec).map_err(anyhow::Error::new)?;
-    let packages = PACKAGE_PATHS.get().map_or(&[][..], Vec::as_slice);
-    let robot = Robot::load(&w.robot, &w.robot_config, packages)?;
+    let robot = load_robot(&w)?;
     // Once per robot, as part of loading it, not inside the first plan's time (12 ms for
     // Climbot-6D).
     trussclimb::collision::structural::prove_self_pairs(&robot);
     Ok((w, robot))
+}
+
+/// The robot a world names, its `package://` meshes searched in `--package-path` and
+/// `ROS_PACKAGE_PATH`.
+pub fn load_robot(world: &World) -> Result<Robot> {
+    let packages = PACKAGE_PATHS.get().map_or(&[][..], Vec::as_slice);
+    Ok(Robot::load(&world.robot, &world.robot_config, packages)?)
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, then rename.
@@ -307,6 +319,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             space,
             json,
         } => bench::run(&world, runs, space, json),
+        Command::Import(args) => import::run(&args),
         Command::Replay { file, json, html } => replay::run(&file, json, html.as_deref()),
     }
 }
