@@ -10,7 +10,7 @@ use trussclimb::robot::Robot;
 use trussclimb::trajectory::{self, Format, Units, bag, csv, json};
 use trussclimb::world::{Step, World};
 
-/// The world TOML reader (the poles form, and the robot it names).
+/// The world TOML reader (poles, or nodes and members, and the robot it names).
 pub fn world(data: &[u8]) {
     if let Ok(text) = std::str::from_utf8(data) {
         let _ = World::from_str(text, "fuzz.toml", Path::new("."));
