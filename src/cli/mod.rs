@@ -5,6 +5,7 @@
 
 mod bench;
 mod check;
+mod grips;
 mod html;
 mod import;
 mod plan;
@@ -118,6 +119,9 @@ pub enum Command {
     /// The world written holds the nodes and members (each member the pole between its two
     /// nodes) and loads with `check`; footholds and steps are added by hand.
     Import(import::CsvImportArgs),
+    /// List the grasp candidates along every member: stations, grasp directions and flips
+    /// where the open gripper keeps the margin from every other member.
+    Grips(grips::GripsArgs),
     /// Summarise an MCAP recording (topics, counts, verdict); tolerates truncated files.
     Replay {
         file: PathBuf,
@@ -320,6 +324,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             json,
         } => bench::run(&world, runs, space, json),
         Command::Import(args) => import::run(&args),
+        Command::Grips(args) => grips::run(&args),
         Command::Replay { file, json, html } => replay::run(&file, json, html.as_deref()),
     }
 }
