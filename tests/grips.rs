@@ -302,3 +302,22 @@ fn bad_input_exits_2_with_a_message() {
         "{h}"
     );
 }
+
+#[test]
+fn the_documented_example_output_is_what_grips_prints() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let doc = std::fs::read_to_string(root.join("docs/world-format.md")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_trussclimb"))
+        .current_dir(root)
+        .args(["grips", "docs/examples/world.toml", "--member", "X"])
+        .args(["--grasp-spacing", "0.1", "--gamma-step", "90"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let summary = lines.iter().find(|l| l.contains(" candidates, ")).unwrap();
+    for line in [lines[0], lines[2], lines[4], lines[5], summary] {
+        assert!(doc.contains(line), "docs/world-format.md lacks {line:?}");
+    }
+}

@@ -153,7 +153,9 @@ pub fn pole_gammas(pole: &Pole, flip: bool, gamma_step_deg: f64) -> Vec<f64> {
             let g0 = (-face.dot(&(r0 * Vector3::y())))
                 .atan2(face.dot(&(r0 * Vector3::z())))
                 .to_degrees();
-            (0..4).map(|k| wrap(g0 + k as f64 * 90.0)).collect()
+            let mut g: Vec<f64> = (0..4).map(|k| wrap(g0 + k as f64 * 90.0)).collect();
+            g.sort_by(f64::total_cmp);
+            g
         }
         PoleShape::Cylinder => {
             let n = (360.0 / gamma_step_deg - 1e-9).ceil().max(1.0) as usize;
