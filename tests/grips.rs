@@ -321,3 +321,43 @@ fn the_documented_example_output_is_what_grips_prints() {
         assert!(doc.contains(line), "docs/world-format.md lacks {line:?}");
     }
 }
+
+/// A foothold that a step reaches by a collision-free configuration has its gripper clear of
+/// every other pole by the margin, so the grips rule keeps it (built-in worlds, both ends and
+/// the base of every step).
+#[test]
+fn footholds_check_reaches_free_pass_the_grips_rule() {
+    let mut tested = 0;
+    for name in trussclimb::world::builtin_names() {
+        let (world, robot) = common::load(name);
+        let gripper = GripperModel::new(&robot);
+        for s in &world.steps {
+            let mut checker = trussclimb::collision::Checker::new(
+                &robot,
+                &world,
+                s.base_gripper,
+                s.base,
+                DEFAULT_MARGIN,
+            );
+            let base_frame = world.footholds[s.base].frame;
+            for fh in [s.from, s.to] {
+                let f = &world.footholds[fh];
+                let target = base_frame.inverse() * f.frame;
+                let sols = robot.ik_all(s.base_gripper, &target);
+                if !sols.iter().any(|q| !checker.in_collision(&robot, q)) {
+                    continue;
+                }
+                for held in [f, &world.footholds[s.base]] {
+                    let clear = gripper.clearance(&world, &held.frame, held.pole);
+                    assert!(
+                        clear.is_none_or(|(d, _)| d >= DEFAULT_MARGIN),
+                        "{name} {}: {clear:?}",
+                        held.id
+                    );
+                    tested += 1;
+                }
+            }
+        }
+    }
+    assert!(tested >= 8, "{tested}");
+}
