@@ -18,7 +18,7 @@ use trussclimb::world::World;
 const MAX_CANDIDATES: f64 = 5e6;
 
 const EXAMPLE: &str = "Examples:
-  trussclimb grips worlds/climb-6d.toml
+  trussclimb grips climb-6d
   trussclimb grips truss.toml --member M3 --grasp-spacing 0.1 --gamma-step 45
   trussclimb grips truss.toml --json > grips.json
 
@@ -33,7 +33,7 @@ Each kept line is a foothold as it can be written into the world:
 A candidate is kept where both grippers' capsules, the grasp frame on the pole, keep the
 planner's margin (5 mm) from every other pole. For Climbot-5D a route must also keep the
 grasp axes in the robot's plane from its base: that filter is not applied here
-(docs/world-format.md#grasp-candidates).";
+(docs/world-format.md, \"Grasp candidates\").";
 
 #[derive(Args, Debug)]
 #[command(after_help = EXAMPLE)]

@@ -134,7 +134,10 @@ pub fn stations(length: f64, half_width: f64, spacing: f64) -> Vec<f64> {
         return Vec::new();
     }
     let n = (span / spacing + 1e-9).floor() as usize;
-    (0..=n).map(|k| half_width + k as f64 * spacing).collect()
+    let last = length - half_width;
+    (0..=n)
+        .map(|k| (half_width + k as f64 * spacing).min(last))
+        .collect()
 }
 
 /// The grasp directions a gripper can hold `pole` at with this flip: on a square pole the
@@ -250,6 +253,10 @@ mod tests {
         assert!((s[0] - 0.05).abs() < 1e-15 && (s[9] - 0.95).abs() < 1e-12);
         assert!(stations(0.09, 0.05, 0.01).is_empty());
         assert_eq!(stations(0.1, 0.05, 0.01).len(), 1);
+        // Rounding never puts the last station beyond the pole (a foothold's t ≤ length).
+        let s = stations(0.3, 0.0, 0.1);
+        assert_eq!(s.len(), 4);
+        assert!(s[3] <= 0.3);
     }
 
     #[test]
