@@ -194,8 +194,12 @@
       stroke: PALETTE[Math.floor(i / 2) % PALETTE.length], width: i % 2 ? 2.5 : 1,
       dash: i % 2 ? undefined : [4, 3], value: (u, v) => fmt(v, 4),
     }), [{ label: "t (s)" }, { label: "position (rad)" }]);
-    plot("plot-tracking", D.tracking, (name, i) => ({
-      stroke: PALETTE[i], width: 1.5, scale: name.includes("(m)") ? "y" : "rad",
+    // The grasp position error is recorded in metres and read in millimetres, as its axis.
+    plot("plot-tracking", D.tracking, (name, i) => (name.includes("(m)") ? {
+      stroke: PALETTE[i], width: 1.5, scale: "y", label: name.replace("(m)", "(mm)"),
+      value: (u, v) => mm(v),
+    } : {
+      stroke: PALETTE[i], width: 1.5, scale: "rad",
       value: (u, v) => (v === null ? "–" : Number(v).toExponential(2)),
     }), [{ label: "t (s)" }, mAxis("grasp position error (mm)"),
       { label: "error (rad)", scale: "rad", side: 1, grid: { show: false },
