@@ -3,6 +3,8 @@
 //! is decoded here byte by byte without the CDR crate; bad inputs exit 2 naming the row or
 //! the message; a trajectory through a pole fails naming the contact.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -100,33 +102,6 @@ fn steps(v: &Value) -> Value {
     steps
 }
 
-/// Equal structure and strings, numbers within `tol` (absolute).
-fn close(a: &Value, b: &Value, tol: f64, at: &str) {
-    match (a, b) {
-        (Value::Number(x), Value::Number(y)) => {
-            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
-            assert!((x - y).abs() <= tol, "{at}: {x} vs {y}");
-        }
-        (Value::Object(x), Value::Object(y)) => {
-            assert_eq!(
-                x.keys().collect::<Vec<_>>(),
-                y.keys().collect::<Vec<_>>(),
-                "{at}"
-            );
-            for (k, v) in x {
-                close(v, &y[k], tol, &format!("{at}/{k}"));
-            }
-        }
-        (Value::Array(x), Value::Array(y)) => {
-            assert_eq!(x.len(), y.len(), "{at}");
-            for (k, (p, q)) in x.iter().zip(y).enumerate() {
-                close(p, q, tol, &format!("{at}[{k}]"));
-            }
-        }
-        _ => assert_eq!(a, b, "{at}"),
-    }
-}
-
 fn read_plan(path: &Path) -> PlanFile {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -164,7 +139,7 @@ fn a_plan_as_bag_csv_and_joint_trajectory_json_verifies_like_the_plan() {
         assert_eq!(got[0]["contacts"], reference[0]["contacts"]);
         assert_eq!(got[0]["cross_check"], reference[0]["cross_check"]);
         assert_eq!(got[0]["steps"], reference[0]["steps"]);
-        close(&got, &reference, 1e-6, name);
+        common::assert_json_close(&got, &reference, 1e-6, name);
         let n = read_plan(&json).steps[0].samples.len();
         assert_eq!(v["import"]["points"], n);
     }
@@ -514,7 +489,7 @@ fn a_moveit_display_trajectory_is_read_as_its_joint_trajectories_in_turn() {
     assert_eq!(v["import"]["points"], step.samples.len());
     let got = steps(&v);
     assert_eq!(got[0]["contacts"], steps(&reference)[0]["contacts"]);
-    close(&got, &steps(&reference), 1e-6, "display");
+    common::assert_json_close(&got, &steps(&reference), 1e-6, "display");
 }
 
 #[test]

@@ -2,6 +2,8 @@
 //! `to` node, so a shipped world rewritten that way checks and plans as the original does;
 //! mutations of such a world never panic.
 
+mod common;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -120,34 +122,6 @@ fn json(out: &std::process::Output) -> Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-/// The check's numbers agree within 1e-9 (the members' directions are recomputed from the
-/// nodes, so the last bits of a clearance may differ).
-fn assert_close(a: &Value, b: &Value, at: &str) {
-    match (a, b) {
-        (Value::Number(x), Value::Number(y)) => {
-            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
-            assert!((x - y).abs() <= 1e-9, "{at}: {x} vs {y}");
-        }
-        (Value::Array(x), Value::Array(y)) => {
-            assert_eq!(x.len(), y.len(), "{at}");
-            for (i, (x, y)) in x.iter().zip(y).enumerate() {
-                assert_close(x, y, &format!("{at}[{i}]"));
-            }
-        }
-        (Value::Object(x), Value::Object(y)) => {
-            assert_eq!(
-                x.keys().collect::<Vec<_>>(),
-                y.keys().collect::<Vec<_>>(),
-                "{at}"
-            );
-            for (k, v) in x {
-                assert_close(v, &y[k], &format!("{at}.{k}"));
-            }
-        }
-        _ => assert_eq!(a, b, "{at}"),
-    }
-}
-
 #[test]
 fn paper_5d_as_nodes_and_members_checks_and_plans_as_the_original() {
     let dir = tempfile::tempdir().unwrap();
@@ -159,7 +133,9 @@ fn paper_5d_as_nodes_and_members_checks_and_plans_as_the_original() {
     for v in [&mut original, &mut rewritten] {
         v.as_object_mut().unwrap().remove("world");
     }
-    assert_close(&original, &rewritten, "check");
+    // The members' directions are recomputed from the nodes, so the last bits of a
+    // clearance may differ.
+    common::assert_json_close(&original, &rewritten, 1e-9, "check");
     for seed in ["1", "7"] {
         let plan = |world: &str, out: &Path| {
             let args = [
