@@ -14,7 +14,7 @@ BIN=${1:-./target/release/trussclimb}
 RERUN_VERSION="0.41"
 
 rerun_cli() {
-  if command -v rerun >/dev/null && rerun --version 2>/dev/null | grep -q "rerun.* $RERUN_VERSION\."; then
+  if command -v rerun >/dev/null && rerun --version 2>/dev/null | grep "rerun.* $RERUN_VERSION\." >/dev/null; then
     echo rerun
   elif [ -x target/rerun-venv/bin/rerun ]; then
     echo target/rerun-venv/bin/rerun
