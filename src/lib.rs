@@ -11,6 +11,7 @@ pub mod planfile;
 pub mod record;
 pub mod report;
 pub mod robot;
+pub mod route;
 pub mod sim;
 pub mod trajectory;
 pub mod world;

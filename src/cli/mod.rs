@@ -12,6 +12,7 @@ mod plan;
 mod recording;
 mod replay;
 mod report;
+mod route;
 mod shard;
 mod suite;
 mod trajectory;
@@ -122,6 +123,20 @@ pub enum Command {
     /// List the grasp candidates along every member: stations, grasp directions and flips
     /// where the open gripper keeps the margin from every other member.
     Grips(grips::GripsArgs),
+    /// Find the fewest-move climb from a start to a goal member or foothold, and verify it.
+    ///
+    /// The search runs over the grasps along every member (as `grips` lists them) and plans
+    /// in full only the moves of its best route so far (docs/route.md). The route is written
+    /// as a plan (--out) and as the world plus its footholds and the climb ROUTE
+    /// (--out-world); --verify runs it in physics. Exit 0 when a route is found (and, with
+    /// --verify, passes), 1 when there is none within --max-moves or it fails in physics,
+    /// 2 on bad input.
+    #[command(
+        after_help = "Examples:\n  trussclimb route worlds/tower-6d.toml --start S_A,S_B --goal LA11 --out-world route.toml --verify\n  \
+trussclimb route worlds/bridge-5d.toml --start S_A,S_B --goal BCS9@0.2..0.6 --json\n  \
+trussclimb verify route.toml --climb ROUTE     # the route again, from the world file"
+    )]
+    Route(Box<route::RouteArgs>),
     /// Summarise an MCAP recording (topics, counts, verdict); tolerates truncated files.
     Replay {
         file: PathBuf,
@@ -325,6 +340,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         } => bench::run(&world, runs, space, json),
         Command::Import(args) => import::run(&args),
         Command::Grips(args) => grips::run(&args),
+        Command::Route(args) => route::run(&args),
         Command::Replay { file, json, html } => replay::run(&file, json, html.as_deref()),
     }
 }

@@ -771,49 +771,88 @@ pub fn run(args: &VerifyArgs) -> Result<ExitCode> {
         source: &source,
         record_trees: args.record_trees,
     };
-    let obtained = match obtain(&input, |sel, seed| {
-        plan_all(&world, &robot, sel, &opts, seed)
-    }) {
+    let out = Output {
+        record: args.record.as_deref(),
+        html: args.html.as_deref(),
+        json: args.json,
+    };
+    let single = run_single(&input, &out, args.plan.as_deref())?;
+    if args.json {
+        print_json(&single.doc);
+    }
+    Ok(single.code())
+}
+
+/// Where a single run's results go.
+pub struct Output<'a> {
+    pub record: Option<&'a Path>,
+    pub html: Option<&'a Path>,
+    /// No human report (the caller prints the JSON document).
+    pub json: bool,
+}
+
+/// A single run's verdict: `pass`, or `interrupted`; its JSON document.
+pub struct Single {
+    pub pass: bool,
+    pub interrupted: bool,
+    pub doc: Value,
+}
+
+impl Single {
+    pub fn code(&self) -> ExitCode {
+        if self.pass && !self.interrupted {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// One case: obtain the plan, check it, record and simulate it, judge it; the human report
+/// on stdout as it runs (unless `out.json`). `plan_path` names an imported trajectory's file.
+pub fn run_single(input: &CaseInput, out: &Output, plan_path: Option<&Path>) -> Result<Single> {
+    let (world, robot, opts) = (input.world, input.robot, input.opts);
+    let obtained = match obtain(input, |sel, seed| plan_all(world, robot, sel, opts, seed)) {
         Ok(o) => o,
         Err(e) => {
-            if args.json {
-                print_json(&json!({"pass": false, "error": e.to_string()}));
-            }
             eprintln!("FAIL: {e}");
-            return Ok(ExitCode::from(1));
+            return Ok(Single {
+                pass: false,
+                interrupted: false,
+                doc: json!({"pass": false, "error": e.to_string()}),
+            });
         }
     };
-    let cfg = sim_config(&opts);
-    let checked = check(&input, &obtained.plan, &cfg)?;
+    let cfg = sim_config(opts);
+    let checked = check(input, &obtained.plan, &cfg)?;
     if let (
         Some(p),
         PlanSource::File {
             import: Some(note), ..
         },
         false,
-    ) = (&args.plan, &source, args.json)
+    ) = (plan_path, input.source, out.json)
     {
         println!("{}", describe(p, note));
     }
     let interrupt = interrupt_flag();
-    let path = record_path(args.record.as_deref(), &world, &obtained.plan);
-    let mut rec = create_recording(&path, &input, &checked, interrupt.clone())?;
+    let path = record_path(out.record, world, &obtained.plan);
+    let mut rec = create_recording(&path, input, &checked, interrupt.clone())?;
     rec.trees = obtained.trees;
-    let mut progress = SimProgress::new(&checked, &cfg, args.json);
-    let executed = execute(&input, &checked, &cfg, &mut rec, &mut progress, &interrupt)?;
+    let mut progress = SimProgress::new(&checked, &cfg, out.json);
+    let executed = execute(input, &checked, &cfg, &mut rec, &mut progress, &interrupt)?;
     progress.bar.finish_and_clear();
-    let summary = summarise(&input, &checked, &executed);
-    finish_single(rec, summary, &executed, args)
+    let summary = summarise(input, &checked, &executed);
+    finish_single(rec, summary, &executed, out)
 }
 
-/// Closes a single run's recording and prints its verdict.
+/// Closes a single run's recording and prints its verdict (unless `out.json`).
 fn finish_single(
     rec: Recording,
     summary: Summary,
     executed: &Executed,
-    args: &VerifyArgs,
-) -> Result<ExitCode> {
-    let json_out = args.json;
+    out: &Output,
+) -> Result<Single> {
     let recorded = rec.finish(&summary.recorded_verdict);
     if executed.interrupted {
         let what = match &recorded {
@@ -821,17 +860,19 @@ fn finish_single(
             Err(e) => format!("{e:#}"),
         };
         eprintln!("interrupted: {what}");
-        return Ok(ExitCode::from(1));
+        return Ok(Single {
+            pass: false,
+            interrupted: true,
+            doc: json!({"pass": false, "interrupted": true}),
+        });
     }
     let recorded = recorded?;
-    if let Some(out) = &args.html {
-        super::html::write_page(&recorded, out)?;
+    if let Some(page) = out.html {
+        super::html::write_page(&recorded, page)?;
     }
-    if json_out {
-        let mut doc = summary.doc;
-        doc["recording"] = json!(recorded.display().to_string());
-        print_json(&doc);
-    } else {
+    let mut doc = summary.doc;
+    doc["recording"] = json!(recorded.display().to_string());
+    if !out.json {
         let reports = &executed.reports;
         println!(
             "{}: {} of {} steps pass; recorded {}",
@@ -841,10 +882,10 @@ fn finish_single(
             recorded.display()
         );
     }
-    Ok(if summary.pass {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
+    Ok(Single {
+        pass: summary.pass,
+        interrupted: false,
+        doc,
     })
 }
 

@@ -111,9 +111,22 @@ impl GripperModel {
         grasp: &Isometry3<f64>,
         held: usize,
     ) -> Option<(f64, usize)> {
+        self.clearance_among(world, grasp, held, 0..world.poles.len())
+    }
+
+    /// [`GripperModel::clearance`] over the poles `among` only (e.g. those a grid lists
+    /// within [`GripperModel::extent`] plus their radius and the margin of the grasp).
+    pub fn clearance_among(
+        &self,
+        world: &World,
+        grasp: &Isometry3<f64>,
+        held: usize,
+        among: impl IntoIterator<Item = usize>,
+    ) -> Option<(f64, usize)> {
         let placed: Vec<Capsule> = self.capsules.iter().map(|c| c.transformed(grasp)).collect();
         let mut best: Option<(f64, usize)> = None;
-        for (k, pole) in world.poles.iter().enumerate().filter(|(k, _)| *k != held) {
+        for k in among.into_iter().filter(|k| *k != held) {
+            let pole = &world.poles[k];
             let (p0, p1, r) = (pole.p0, pole.end(), pole.bounding_radius());
             for c in &placed {
                 let d = segment_distance(&c.a, &c.b, &p0, &p1) - c.radius - r;
@@ -123,6 +136,14 @@ impl GripperModel {
             }
         }
         best
+    }
+
+    /// The largest distance from the grasp frame's origin to a point of the capsules.
+    pub fn extent(&self) -> f64 {
+        self.capsules
+            .iter()
+            .map(|c| c.a.coords.norm().max(c.b.coords.norm()) + c.radius)
+            .fold(0.0, f64::max)
     }
 }
 

@@ -30,13 +30,16 @@ pub fn step_rng(seed: u64, k: usize) -> ChaCha8Rng {
     rng
 }
 
-/// The planning requests of a climb's steps, grippers alternating: the gripper that arrived
-/// holds, the other one swings next. The caller checks the sequence first
-/// (`World::check_sequence`).
+/// The planning requests of a climb's steps. Where a step's base is the foothold the step
+/// before it grasped, the gripper that arrived holds and the other swings; else the same
+/// gripper swings again. The caller checks the sequence first (`World::check_sequence`).
 pub fn requests(climb: &Climb) -> Vec<StepRequest> {
     let mut base = climb.base_gripper;
     let mut reqs = Vec::new();
     for (k, s) in climb.steps.iter().enumerate() {
+        if k > 0 && s.base == climb.steps[k - 1].to {
+            base = base.other();
+        }
         reqs.push(StepRequest {
             id: format!("{}/{}", climb.id, k + 1),
             base,
@@ -46,7 +49,6 @@ pub fn requests(climb: &Climb) -> Vec<StepRequest> {
             start_q: None,
             avoid_goal_q: Vec::new(),
         });
-        base = base.other();
     }
     reqs
 }

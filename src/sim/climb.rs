@@ -166,7 +166,7 @@ pub enum ClimbError {
     #[error("the climb has no steps")]
     Empty,
     #[error(
-        "step \"{0}\" does not continue the climb: its base must be the gripper that arrived, on the foothold it arrived at"
+        "step \"{0}\" does not continue the climb: its base must be the gripper that arrived, on the foothold it arrived at, or the base of the step before it"
     )]
     Chain(String),
     #[error("step \"{step}\": {what} is not the frame of a foothold of the world")]
@@ -190,7 +190,7 @@ fn max_jump(a: &[Isometry3<f64>], b: &[Isometry3<f64>]) -> (f64, f64, usize) {
 }
 
 /// The legs must chain (each base is the gripper that arrived, on the foothold it arrived
-/// at), each plan must start where the leg before it ended (the next leg starts from the
+/// at, or the base of the leg before it, on the same foothold), each plan must start where the leg before it ended (the next leg starts from the
 /// simulated joints; the planner writes the same vector), and each leg must start holding
 /// its from-foothold.
 pub fn check_legs(
@@ -203,7 +203,9 @@ pub fn check_legs(
         return Err(ClimbError::Empty);
     }
     for w in legs.windows(2) {
-        if w[1].base != w[0].base.other() || w[1].base_foothold != w[0].target_foothold {
+        let switches = w[1].base == w[0].base.other() && w[1].base_foothold == w[0].target_foothold;
+        let keeps = w[1].base == w[0].base && w[1].base_foothold == w[0].base_foothold;
+        if !(switches || keeps) {
             return Err(ClimbError::Chain(w[1].step.id.clone()));
         }
         let (end, start) = (w[0].step.samples.last(), w[1].step.samples.first());
@@ -398,7 +400,14 @@ pub fn verify_climb<'a>(
         let mut samples: Vec<Sample> = leg.step.samples.clone();
         let mut sim = Simulation::new(robot, world, leg.base, leg.base_foothold, cfg)?;
         let mut switch_pass = true;
-        if let Some((prev, prev_index)) = last.take() {
+        let previous = last.take();
+        if let Some((prev, _)) = previous.as_ref().filter(|(_, i)| legs[*i].base == leg.base) {
+            // The same gripper swings again: no switch, the motion goes on from the state
+            // the previous leg settled in.
+            let q = prev.joint_positions();
+            sim.set_configuration(&q)?;
+            samples[0].q = clamped_into_limits(&q, sim.joint_limits());
+        } else if let Some((prev, prev_index)) = previous {
             let report = run.switch(
                 legs,
                 (index, prev_index),

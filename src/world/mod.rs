@@ -161,7 +161,9 @@ pub struct ClimbStep {
     pub to: usize,
 }
 
-/// Several steps in a row; the grippers alternate, `base_gripper` is the first step's.
+/// Several steps in a row; `base_gripper` is the first step's base gripper. The base after
+/// that is the gripper that arrived where a step's base is the foothold just grasped, else
+/// the same gripper ([`World::check_sequence`]).
 #[derive(Debug, Clone)]
 pub struct Climb {
     pub id: String,
@@ -270,8 +272,11 @@ impl World {
         self.climbs.iter().find(|c| c.id == id)
     }
 
-    /// Checks a climb's chaining: step k+1's base is the foothold step k just grasped, and
-    /// step k+1's swinging gripper leaves the foothold that was step k's base.
+    /// Checks a climb's chaining: each step holds on with one of the two grippers that held at
+    /// the end of the step before it and swings the other. Either the gripper that just
+    /// arrived becomes the base (step k+1's base is step k's `to`, its `from` step k's base),
+    /// or the same gripper swings again (step k+1's base is step k's base, its `from` step
+    /// k's `to`).
     pub fn check_sequence(&self, climb: &Climb) -> Result<(), WorldError> {
         let name = |i: usize| {
             self.footholds
@@ -280,16 +285,23 @@ impl World {
         };
         for (k, pair) in climb.steps.windows(2).enumerate() {
             let (prev, next) = (pair[0], pair[1]);
-            let message = if next.base != prev.to {
-                format!(
-                    "base {} is not the foothold just grasped ({})",
-                    name(next.base),
-                    name(prev.to)
-                )
-            } else if next.from != prev.base {
+            let message = if next.base == prev.to && next.from != prev.base {
                 format!(
                     "from {} is not the previous base ({})",
                     name(next.from),
+                    name(prev.base)
+                )
+            } else if next.base == prev.base && next.from != prev.to {
+                format!(
+                    "from {} is not the foothold just grasped ({})",
+                    name(next.from),
+                    name(prev.to)
+                )
+            } else if next.base != prev.to && next.base != prev.base {
+                format!(
+                    "base {} is neither the foothold just grasped ({}) nor the previous base ({})",
+                    name(next.base),
+                    name(prev.to),
                     name(prev.base)
                 )
             } else {
@@ -428,10 +440,9 @@ steps = [["F1", "F0", "F2"], ["F0", "F1", "F2"]]
         let err = world.check_sequence(&world.climbs[0]).unwrap_err();
         assert_eq!(err.item, r#"climb "C1" step 2"#);
         assert_eq!(err.line, 28);
-        assert!(
-            err.message
-                .contains(r#"base "F0" is not the foothold just grasped ("F2")"#)
-        );
+        assert!(err.message.contains(
+            r#"base "F0" is neither the foothold just grasped ("F2") nor the previous base ("F1")"#
+        ));
         let mut climb = world.climbs[0].clone();
         climb.steps[1] = ClimbStep {
             base: 2,
@@ -447,6 +458,21 @@ steps = [["F1", "F0", "F2"], ["F0", "F1", "F2"]]
         climb.steps[1].from = 1;
         climb.steps[1].to = 0;
         world.check_sequence(&climb).unwrap();
+        // The same gripper may swing again: base F1 kept, leaving F2 just grasped.
+        climb.steps[1] = ClimbStep {
+            base: 1,
+            from: 2,
+            to: 0,
+        };
+        world.check_sequence(&climb).unwrap();
+        climb.steps[1].from = 0;
+        climb.steps[1].to = 2;
+        let err = world.check_sequence(&climb).unwrap_err();
+        assert!(
+            err.message
+                .contains(r#"from "F0" is not the foothold just grasped ("F2")"#),
+            "{err}"
+        );
     }
 
     #[test]
