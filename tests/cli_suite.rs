@@ -263,15 +263,24 @@ fn the_case_list_has_stable_ids_for_every_step_and_climb_of_every_world_and_seed
     assert_eq!(
         from_dir,
         [
+            "bridge-5d",
             "climb-5d",
             "climb-6d",
             "paper-5d",
             "paper-6d-mesh",
-            "paper-6d"
+            "paper-6d",
+            "tower-6d"
         ]
         .map(|w| format!("{w}/C1/seed1"))
     );
-    assert_eq!(from_glob, ["climb-5d/C1/seed1", "paper-5d/C1/seed1"]);
+    assert_eq!(
+        from_glob,
+        [
+            "bridge-5d/C1/seed1",
+            "climb-5d/C1/seed1",
+            "paper-5d/C1/seed1"
+        ]
+    );
 }
 
 #[test]

@@ -192,6 +192,11 @@ class Truss:
         for sid, b, f, t in self.steps:
             out += ["[[steps]]", f'id = "{sid}"', f'base = "{b}"', f'from = "{f}"',
                     f'to = "{t}"', 'base_gripper = "g1"', ""]
+        if self.steps:
+            # The one step as climb C1 too, so that every shipped world has a climb C1.
+            _, b, f, t = self.steps[0]
+            out += ["[[climbs]]", 'id = "C1"', 'base_gripper = "g1"',
+                    f'steps = [["{b}", "{f}", "{t}"]]', ""]
         return "\n".join(out)
 
 

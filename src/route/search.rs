@@ -114,8 +114,9 @@ impl Ord for Open {
 pub enum Mode {
     /// Cheap tests first, plans only along A*'s best route.
     Lazy,
-    /// The reference: every move into the reach sphere of every state expanded is planned
-    /// at once, no cheap tests and no heuristic (uniform-cost search on planned moves).
+    /// The reference: breadth first in moves without a heuristic, every move out of every
+    /// state expanded that passes the cheap tests (necessary conditions) planned at once;
+    /// the first goal state planned ends it.
     Exhaustive,
 }
 
@@ -303,19 +304,16 @@ impl<'a> Search<'a> {
             expanded_this_pass += 1;
             self.note_nearest(&e.state);
             if self.holds_goal(&e.state) {
-                let mut moves = Vec::new();
-                let mut at = here;
-                while let Some((from, swing, target)) = trail[at] {
-                    moves.push((swing, target));
-                    at = from;
-                }
-                moves.reverse();
-                return Ok(moves);
+                return Ok(moves_to(&trail, here, None));
             }
             if expanded_this_pass >= self.p.max_states {
                 return Err(self.exhausted(true));
             }
             for (state, g, check, mv) in self.expand(&e.state, e.g, mode) {
+                // Breadth first in moves, the first goal state planned has the fewest.
+                if mode == Mode::Exhaustive && self.holds_goal(&state) {
+                    return Ok(moves_to(&trail, here, Some(mv)));
+                }
                 let h = self.heuristic(&state, mode);
                 let f = Cost(g.0 + h.0, g.1 + h.1);
                 if f.0 > self.p.max_moves {
@@ -358,7 +356,10 @@ impl<'a> Search<'a> {
                 let mut held = state.held;
                 held[gi(swing)] = c;
                 let key = (*state, swing, c);
-                if state.config != Config::Predicted && mode == Mode::Exhaustive {
+                if mode == Mode::Exhaustive {
+                    if !self.cheap_ok(base, b, c) {
+                        continue;
+                    }
                     self.evaluate(key);
                 }
                 let planned = match (state.config, self.outcomes.get(&key)) {
@@ -626,6 +627,21 @@ impl<'a> Search<'a> {
             stats: self.stats.clone(),
         }
     }
+}
+
+/// The moves from the start to closed state `at` of `trail`, and then `last`.
+fn moves_to(
+    trail: &[Option<(usize, Gripper, u32)>],
+    mut at: usize,
+    last: Option<(Gripper, u32)>,
+) -> Vec<(Gripper, u32)> {
+    let mut moves: Vec<(Gripper, u32)> = last.into_iter().collect();
+    while let Some((from, swing, target)) = trail[at] {
+        moves.push((swing, target));
+        at = from;
+    }
+    moves.reverse();
+    moves
 }
 
 /// Whether grasp `x` is on the goal.
