@@ -50,12 +50,12 @@ fn ladder(rng: &mut ChaCha8Rng, robot: &str, panels: usize) -> String {
             rng.gen_range(0.0..90.0)
         }
     };
-    let mut member = |t: &mut String,
-                      id: String,
-                      a: String,
-                      b: String,
-                      square: bool,
-                      rng: &mut ChaCha8Rng| {
+    let member = |t: &mut String,
+                  id: String,
+                  a: String,
+                  b: String,
+                  square: bool,
+                  rng: &mut ChaCha8Rng| {
         let size = if square {
             rng.gen_range(0.045..0.06)
         } else {

@@ -171,7 +171,7 @@ pub struct Select {
     /// Only this step of the world (default: every step).
     #[arg(long, value_name = "ID", conflicts_with = "climb")]
     pub step: Option<String>,
-    /// Plan this climb (a sequence of steps with alternating grippers).
+    /// Plan this climb (a sequence of steps, each starting where the one before it ended).
     #[arg(long, value_name = "ID")]
     pub climb: Option<String>,
 }

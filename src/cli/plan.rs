@@ -17,7 +17,7 @@ use trussclimb::planfile::{FORMAT, PlanFile};
 use trussclimb::robot::Robot;
 use trussclimb::world::World;
 
-/// The steps to plan: `--climb` (a chained sequence, grippers alternating), `--step`, or
+/// The steps to plan: `--climb` (a chained sequence), `--step`, or
 /// every step of the world.
 pub struct Selection {
     pub climb: Option<String>,

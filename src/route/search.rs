@@ -31,7 +31,9 @@ use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap, HashSet};
 use std::time::Instant;
 
-use super::grasps::{Grasps, ReachSphere, distance_to_pole_range};
+use nalgebra::Point3;
+
+use super::grasps::{Grasps, HOPS_OUTSIDE, HOPS_UNREACHED, ReachSphere, distance_to_pole_range};
 use super::{Goal, Move, NoRoute, Problem, Route, RouteStats};
 use crate::collision::Checker;
 use crate::plan::climb::{Warnings, plan_step_in_either_space};
@@ -146,12 +148,18 @@ pub struct Search<'a> {
     nearest: Option<(f64, usize)>,
     /// Why the last move planned in vain failed.
     last_failure: Option<String>,
-    /// Per grasp, the fewest hops to the goal (`Grasps::hops_to_goal`), where computed.
-    hops: Option<Vec<u32>>,
+    /// Per grasp, the fewest hops to the goal within the region of the grasps at most
+    /// `radius` from it (`Grasps::hops_to_goal`), where computed; and the bound for a grasp of
+    /// the region that reaches no goal inside it, 1 + ⌈radius / span⌉ (a route that leaves
+    /// the region passes a grasp farther than `radius` from the goal).
+    hops: Option<(Vec<u32>, usize)>,
 }
 
+/// The hop region: grasps within the start's distance to the goal plus this many spans.
+const HOP_REGION_SPANS: f64 = 2.0;
+
 /// Grasps beyond which the hop estimate is not computed (it makes every candidate).
-const MAX_HOP_GRASPS: usize = 2_000_000;
+const MAX_HOP_GRASPS: usize = 250_000;
 
 /// Checkers kept at once (each holds its base's filtered poles).
 const MAX_CHECKERS: usize = 512;
@@ -173,11 +181,24 @@ impl<'a> Search<'a> {
         work.text.clear();
         let reach = [Gripper::G1, Gripper::G2].map(|g| ReachSphere::of(p.robot, g));
         let mut grasps = grasps;
+        let span = reach[0].span().max(reach[1].span());
         let goal = p.goal;
-        let hops =
-            grasps.hops_to_goal(p.world, &reach, MAX_HOP_GRASPS, |x| is_goal_grasp(&goal, x));
+        let world = p.world;
+        let goal_distance = |x: &Point3<f64>| distance_to_goal(world, &goal, x);
+        let start_distance = start
+            .iter()
+            .map(|&g| goal_distance(&grasps.list[g as usize].point()))
+            .fold(f64::INFINITY, f64::min);
+        let radius = start_distance + HOP_REGION_SPANS * span;
+        let hops = grasps.hops_to_goal(
+            world,
+            &reach,
+            MAX_HOP_GRASPS,
+            &|x| goal_distance(x) <= radius,
+            |x| is_goal_grasp(&goal, x),
+        );
         Search {
-            hops,
+            hops: hops.map(|h| (h, (radius / span).ceil() as usize + 1)),
             span: reach[0].span().max(reach[1].span()),
             reach,
             p,
@@ -529,15 +550,11 @@ impl<'a> Search<'a> {
 
     /// The distance from grasp `g` to the goal (m).
     fn goal_distance(&self, g: u32) -> f64 {
-        let p = self.grasps.list[g as usize].point();
-        match self.p.goal {
-            Goal::Member { pole, t0, t1 } => {
-                distance_to_pole_range(self.p.world, pole, (t0, t1), &p)
-            }
-            Goal::Foothold(i) => {
-                (self.p.world.footholds[i].frame.translation.vector - p.coords).norm()
-            }
-        }
+        distance_to_goal(
+            self.p.world,
+            &self.p.goal,
+            &self.grasps.list[g as usize].point(),
+        )
     }
 
     /// An admissible, consistent estimate of the cost to the goal: one move brings a grasp
@@ -554,18 +571,22 @@ impl<'a> Search<'a> {
             .map(|&g| self.goal_distance(g))
             .fold(f64::INFINITY, f64::min);
         let mut moves = ((d - 1e-9) / self.span).ceil().max(1.0) as usize;
-        if let Some(hops) = &self.hops {
+        if let Some((hops, cap)) = &self.hops {
+            // Per grasp: its hops, the cap where none, the distance bound outside the region.
+            let grasp_bound = |g: u32| match hops.get(g as usize).copied() {
+                Some(HOPS_UNREACHED) => *cap,
+                Some(HOPS_OUTSIDE) | None => {
+                    ((self.goal_distance(g) - 1e-9) / self.span).ceil().max(0.0) as usize
+                }
+                Some(h) => h as usize,
+            };
             let h = state
                 .held
                 .iter()
-                .map(|&g| hops.get(g as usize).copied().unwrap_or(0))
+                .map(|&g| grasp_bound(g))
                 .min()
                 .unwrap_or(0);
-            moves = moves.max(if h == u32::MAX {
-                usize::MAX / 2
-            } else {
-                h as usize
-            });
+            moves = moves.max(h);
         }
         Cost(moves, d)
     }
@@ -642,6 +663,14 @@ fn moves_to(
     }
     moves.reverse();
     moves
+}
+
+/// The distance from point `p` to the goal (m).
+fn distance_to_goal(world: &World, goal: &Goal, p: &Point3<f64>) -> f64 {
+    match *goal {
+        Goal::Member { pole, t0, t1 } => distance_to_pole_range(world, pole, (t0, t1), p),
+        Goal::Foothold(i) => (world.footholds[i].frame.translation.vector - p.coords).norm(),
+    }
 }
 
 /// Whether grasp `x` is on the goal.
