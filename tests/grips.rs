@@ -71,6 +71,11 @@ fn all_poles(world: &World) -> Vec<usize> {
 /// parry's exact distance between both grippers' URDF shapes, grasp frame at `c.frame`, and
 /// every pole but the held one.
 fn parry_clearance(world: &World, robot: &Robot, c: &Candidate) -> f64 {
+    parry_clearance_within(world, robot, c, f64::INFINITY)
+}
+
+/// [`parry_clearance`] over the poles whose axis passes within `near` of the grasp point.
+fn parry_clearance_within(world: &World, robot: &Robot, c: &Candidate, near: f64) -> f64 {
     let shapes = robot_shapes(robot);
     let zero = vec![0.0; robot.dof()];
     let mut best = f64::INFINITY;
@@ -79,7 +84,17 @@ fn parry_clearance(world: &World, robot: &Robot, c: &Candidate) -> f64 {
         let poses = robot.link_poses(g, &zero);
         for (link, shape, o) in shapes.iter().filter(|s| robot.links[s.0].group == group) {
             let pose = to_ppose(&(c.frame * poses[*link] * o));
-            for (_, pole) in world.poles.iter().enumerate().filter(|(k, _)| *k != c.pole) {
+            let p = nalgebra::Point3::from(c.frame.translation.vector);
+            let close = |pole: &trussclimb::world::Pole| {
+                let t = (p - pole.p0).dot(&pole.dir).clamp(0.0, pole.length);
+                (p - pole.point(t)).norm() <= near
+            };
+            for (_, pole) in world
+                .poles
+                .iter()
+                .enumerate()
+                .filter(|(k, pole)| *k != c.pole && close(pole))
+            {
                 let (ps, pp) = pole_shape(pole);
                 let d = parry3d_f64::query::distance(
                     &pose,
@@ -360,4 +375,48 @@ fn footholds_check_reaches_free_pass_the_grips_rule() {
         }
     }
     assert!(tested >= 8, "{tested}");
+}
+
+/// What the capsule model costs the grasp candidates of the shipped tower and bridge: of the
+/// candidates it rejects, the fraction that parry's exact distance on the URDF shapes keeps
+/// clear by the margin (measured over every member within 0.4 m of the grasp, farther than
+/// any gripper part reaches).
+#[test]
+fn few_grasps_the_capsules_reject_are_clear_in_the_exact_shapes() {
+    for file in ["worlds/tower-6d.toml", "worlds/bridge-5d.toml"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+        let world = World::load(path.to_str().unwrap()).unwrap();
+        let robot = Robot::load(&world.robot, &world.robot_config, &[]).unwrap();
+        let gripper = GripperModel::new(&robot);
+        assert!(gripper.extent() < 0.3);
+        let cands = candidates(
+            &world,
+            &gripper,
+            &all_poles(&world),
+            &GripOptions::default(),
+        );
+        let rejected: Vec<&Candidate> = cands
+            .iter()
+            .filter(|x| x.verdict != Verdict::Kept)
+            .collect();
+        let within_margin = rejected
+            .iter()
+            .filter(|x| x.verdict == Verdict::WithinMargin)
+            .count();
+        let exact_clear = rejected
+            .iter()
+            .filter(|x| parry_clearance_within(&world, &robot, x, 0.4) >= DEFAULT_MARGIN)
+            .count();
+        let fraction = exact_clear as f64 / rejected.len() as f64;
+        eprintln!(
+            "{file}: {} candidates, {} rejected ({within_margin} within the margin), {exact_clear} \
+             of them clear in the exact shapes: {:.2} %",
+            cands.len(),
+            rejected.len(),
+            fraction * 100.0
+        );
+        // The capsules are conservative: they reject about a tenth of the candidates that
+        // the exact shapes keep (docs/route.md, "Limits"); this bounds that cost.
+        assert!(fraction < 0.125, "{file}: {:.2} %", fraction * 100.0);
+    }
 }

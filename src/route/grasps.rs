@@ -315,107 +315,23 @@ impl Grasps {
         }
     }
 
-    /// Every grasp a base can list, made now: for Climbot-6D the whole candidate set (its
-    /// grasps do not depend on the base); `None` for Climbot-5D or where there would be more
-    /// than `limit`.
-    fn all_static(
-        &mut self,
-        world: &World,
-        limit: usize,
-        within: &dyn Fn(&Point3<f64>) -> bool,
-    ) -> Option<Vec<u32>> {
-        if self.planar {
-            return None;
-        }
-        let gammas: Vec<[Vec<f64>; 2]> = world
-            .poles
-            .iter()
-            .map(|p| [false, true].map(|f| pole_gammas(p, f, self.opts.gamma_step_deg)))
-            .collect();
-        let inside: Vec<(usize, f64)> = self
-            .stations
-            .iter()
-            .copied()
-            .filter(|&(k, t)| within(&world.poles[k].point(t)))
-            .collect();
-        let total: usize = inside
-            .iter()
-            .map(|&(k, _)| gammas[k][0].len() + gammas[k][1].len())
-            .sum();
-        if total > limit {
-            return None;
-        }
-        let mut out = self.fixed.clone();
-        for (pole, t) in inside {
-            for flip in [false, true] {
-                for &g in &gammas[pole][flip as usize] {
-                    let id = self.intern(world, pole, t, flip, g, None);
-                    if self.clear[id as usize] {
-                        out.push(id);
-                    }
-                }
-            }
-        }
-        out.sort_unstable();
-        out.dedup();
-        Some(out)
+    /// Every station: member and t.
+    pub fn stations(&self) -> &[(usize, f64)] {
+        &self.stations
     }
 
-    /// The fewest moves from every grasp within `within` to a goal grasp (`is_goal`) in a
-    /// relaxation of the route: a single gripper hopping from grasp to grasp of that region
-    /// wherever the arm's elbow test admits the pair from either base
-    /// ([`ReachSphere::admits`], symmetric as a relation: g1 as base at b reaching c is g2 as
-    /// base at c reaching b). Every move of a route is such a hop. Indexed by grasp:
-    /// [`HOPS_UNREACHED`] for a grasp of the region that reaches no goal inside it,
-    /// [`HOPS_OUTSIDE`] for the others; `None` where not computed (Climbot-5D, no arm test,
-    /// or more than `limit` grasps in the region).
-    pub fn hops_to_goal(
-        &mut self,
-        world: &World,
-        reach: &[ReachSphere; 2],
-        limit: usize,
-        within: &dyn Fn(&Point3<f64>) -> bool,
-        is_goal: impl Fn(&Grasp) -> bool,
-    ) -> Option<Vec<u32>> {
-        let (Some(a1), Some(a2)) = (reach[0].arm, reach[1].arm) else {
-            return None;
-        };
-        let all = self.all_static(world, limit, within)?;
-        let at = |g: u32, z: f64| self.list[g as usize].frame * Point3::new(0.0, 0.0, z);
-        // g1 as base at b reaching c: b's shoulder (a1.shoulder) against c's wrist (a1.wrist);
-        // g2 as base at b: b's a2.shoulder against c's a2.wrist.
-        let pts = |z: f64| -> Vec<Point3<f64>> { all.iter().map(|&g| at(g, z)).collect() };
-        let cell = a1.max.max(a2.max).max(0.05);
-        let grids = [
-            Grid::of_points(&pts(a1.shoulder), cell),
-            Grid::of_points(&pts(a2.shoulder), cell),
-        ];
-        let mut hops = vec![HOPS_OUTSIDE; self.list.len()];
-        for &g in &all {
-            hops[g as usize] = HOPS_UNREACHED;
-        }
-        let mut queue = std::collections::VecDeque::new();
-        for &g in &all {
-            if is_goal(&self.list[g as usize]) {
-                hops[g as usize] = 0;
-                queue.push_back(g);
-            }
-        }
-        while let Some(c) = queue.pop_front() {
-            let next = hops[c as usize] + 1;
-            for (grid, arm) in grids.iter().zip([a1, a2]) {
-                let w = at(c, arm.wrist);
-                for k in grid.near(&w, arm.max) {
-                    let b = all[k as usize];
-                    let d = (at(b, arm.shoulder) - w).norm();
-                    if hops[b as usize] == HOPS_UNREACHED && arm.min <= d && d <= arm.max {
-                        hops[b as usize] = next;
-                        queue.push_back(b);
-                    }
-                }
-            }
-        }
-        Some(hops)
+    /// The start and goal footholds interned.
+    pub fn fixed(&self) -> &[u32] {
+        &self.fixed
+    }
+
+    /// Climbot-5D's grasps are made per base (in-plane γ).
+    pub fn planar(&self) -> bool {
+        self.planar
+    }
+
+    pub fn options(&self) -> &GripOptions {
+        &self.opts
     }
 
     /// The straight distance between grasps `a` and `b` (a lower bound of a swing between
@@ -425,13 +341,8 @@ impl Grasps {
     }
 }
 
-/// [`Grasps::hops_to_goal`] of a grasp in the region from which no goal is reached inside it.
-pub const HOPS_UNREACHED: u32 = u32::MAX;
-/// [`Grasps::hops_to_goal`] of a grasp outside the region.
-pub const HOPS_OUTSIDE: u32 = u32::MAX - 1;
-
 /// |a − b| on the circle, degrees.
-fn angle_between_deg(a: f64, b: f64) -> f64 {
+pub fn angle_between_deg(a: f64, b: f64) -> f64 {
     let d = (a - b).rem_euclid(360.0);
     d.min(360.0 - d)
 }

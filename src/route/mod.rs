@@ -5,6 +5,7 @@
 //! guarantees: docs/route.md.
 
 pub mod grasps;
+pub mod hops;
 pub mod output;
 pub mod search;
 

@@ -33,7 +33,8 @@ use std::time::Instant;
 
 use nalgebra::Point3;
 
-use super::grasps::{Grasps, HOPS_OUTSIDE, HOPS_UNREACHED, ReachSphere, distance_to_pole_range};
+use super::grasps::{Grasps, ReachSphere, distance_to_pole_range};
+use super::hops::{Hops, Region};
 use super::{Goal, Move, NoRoute, Problem, Route, RouteStats};
 use crate::collision::Checker;
 use crate::plan::climb::{Warnings, plan_step_in_either_space};
@@ -148,17 +149,14 @@ pub struct Search<'a> {
     nearest: Option<(f64, usize)>,
     /// Why the last move planned in vain failed.
     last_failure: Option<String>,
-    /// Per grasp, the fewest hops to the goal within the region of the grasps at most
-    /// `radius` from it (`Grasps::hops_to_goal`), where computed; and the bound for a grasp of
-    /// the region that reaches no goal inside it, 1 + ⌈radius / span⌉ (a route that leaves
-    /// the region passes a grasp farther than `radius` from the goal).
-    hops: Option<(Vec<u32>, usize)>,
+    /// The hop estimate (`hops`), where computed.
+    hops: Option<Hops>,
 }
 
 /// The hop region: grasps within the start's distance to the goal plus this many spans.
 const HOP_REGION_SPANS: f64 = 2.0;
 
-/// Grasps beyond which the hop estimate is not computed (it makes every candidate).
+/// Relaxed grasps beyond which the hop estimate is not computed (it makes them all).
 const MAX_HOP_GRASPS: usize = 250_000;
 
 /// Checkers kept at once (each holds its base's filtered poles).
@@ -190,15 +188,19 @@ impl<'a> Search<'a> {
             .map(|&g| goal_distance(&grasps.list[g as usize].point()))
             .fold(f64::INFINITY, f64::min);
         let radius = start_distance + HOP_REGION_SPANS * span;
-        let hops = grasps.hops_to_goal(
+        let hops = Hops::build(
+            &mut grasps,
             world,
             &reach,
-            MAX_HOP_GRASPS,
-            &|x| goal_distance(x) <= radius,
-            |x| is_goal_grasp(&goal, x),
+            &Region {
+                within: &|x| goal_distance(x) <= radius,
+                is_goal: &|x| is_goal_grasp(&goal, x),
+                cap: (radius / span).ceil() as usize + 1,
+                limit: MAX_HOP_GRASPS,
+            },
         );
         Search {
-            hops: hops.map(|h| (h, (radius / span).ceil() as usize + 1)),
+            hops,
             span: reach[0].span().max(reach[1].span()),
             reach,
             p,
@@ -571,21 +573,14 @@ impl<'a> Search<'a> {
             .map(|&g| self.goal_distance(g))
             .fold(f64::INFINITY, f64::min);
         let mut moves = ((d - 1e-9) / self.span).ceil().max(1.0) as usize;
-        if let Some((hops, cap)) = &self.hops {
-            // Per grasp: its hops, the cap where none, the distance bound outside the region.
-            let grasp_bound = |g: u32| match hops.get(g as usize).copied() {
-                Some(HOPS_UNREACHED) => *cap,
-                Some(HOPS_OUTSIDE) | None => {
-                    ((self.goal_distance(g) - 1e-9) / self.span).ceil().max(0.0) as usize
-                }
-                Some(h) => h as usize,
+        if let Some(hops) = &self.hops {
+            let bound = |g: u32| {
+                hops.bound(&self.grasps.list[g as usize])
+                    .unwrap_or_else(|| {
+                        ((self.goal_distance(g) - 1e-9) / self.span).ceil().max(0.0) as usize
+                    })
             };
-            let h = state
-                .held
-                .iter()
-                .map(|&g| grasp_bound(g))
-                .min()
-                .unwrap_or(0);
+            let h = state.held.iter().map(|&g| bound(g)).min().unwrap_or(0);
             moves = moves.max(h);
         }
         Cost(moves, d)
