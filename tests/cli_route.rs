@@ -136,8 +136,15 @@ fn bad_input_is_exit_2_and_no_route_is_exit_1_with_a_reason() {
     let dir = tmp("bad");
     let mut world = std::fs::read_to_string(tower()).unwrap();
     world += "\n[[footholds]]\nid = \"FAR\"\npole = \"LA11\"\nt = 0.3\ngamma_deg = 0\n";
+    // At the level-1 node, where the struts and the diagonal meet the leg.
+    world += "\n[[footholds]]\nid = \"NODE\"\npole = \"LA0\"\nt = 0.69\ngamma_deg = 0\n";
     std::fs::write(dir.join("w.toml"), world).unwrap();
-    let cases: [(&[&str], u8, &str); 8] = [
+    let cases: [(&[&str], u8, &str); 9] = [
+        (
+            &["--start", "NODE,S_B", "--goal", "LA3"],
+            2,
+            "the start state is in collision",
+        ),
         (
             &["--start", "S_A,NOPE", "--goal", "LA3"],
             2,

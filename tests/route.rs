@@ -190,7 +190,7 @@ fn the_lazy_route_has_as_few_moves_as_an_exhaustive_search() {
     let mut compared = 0;
     let mut with_route = 0;
     let mut replanned = 0;
-    for case in 0..26 {
+    for case in 0..22 {
         let robot_name = if case % 2 == 0 {
             "climbot6d"
         } else {

@@ -221,6 +221,9 @@ fn check_start(world: &World, robot: &Robot, p: &Problem) -> Result<(), RouteErr
     Ok(())
 }
 
+/// The γ step at which a Climbot-5D goal member is tried for a clear grasp, degrees.
+const GOAL_PLANAR_STEP_DEG: f64 = 2.0;
+
 /// Whether some station of `pole` in `range` has a grasp whose open gripper clears the
 /// other members (any flip, any of the pole's γ).
 fn goal_holdable(
@@ -230,9 +233,15 @@ fn goal_holdable(
     pole: usize,
     range: (f64, f64),
 ) -> bool {
+    // Climbot-5D holds a cylinder at whatever γ its base gives: try them finely.
+    let step = if p.robot.dof() == 5 {
+        p.grips.gamma_step_deg.min(GOAL_PLANAR_STEP_DEG)
+    } else {
+        p.grips.gamma_step_deg
+    };
     grasps.stations_on(pole, range).into_iter().any(|t| {
         [false, true].into_iter().any(|flip| {
-            pole_gammas(&world.poles[pole], flip, p.grips.gamma_step_deg)
+            pole_gammas(&world.poles[pole], flip, step)
                 .into_iter()
                 .any(|g| {
                     let id = grasps.grasp(world, pole, t, flip, g);
