@@ -11,7 +11,8 @@ the share of them that the default search routes, and how many of its routes pas
 (0 contacts, 0 UNSAFE).
 
 Usage: python3 tools/route-campaign.py --bin target/release/trussclimb [--pairs 40]
-           [--out campaign.jsonl] [--jobs 2]
+           [--out campaign.jsonl] [--jobs 2] [--timeout 300]
+A run that times out counts as neither connected nor routed (listed as an error).
 """
 import argparse
 import concurrent.futures
@@ -54,7 +55,8 @@ def one(args, kind, seed, tmp):
     members = generate(kind, seed, world)
     goal = random.Random(seed).choice(members)
     rec = os.path.join(tmp, f"{kind}-{seed}.mcap")
-    r = route(args.bin, world, goal, ["--seed", str(seed), "--verify", "--record", rec], 600)
+    r = route(args.bin, world, goal, ["--seed", str(seed), "--verify", "--record", rec],
+              args.timeout)
     out = {"kind": kind, "seed": seed, "goal": goal, "code": r["code"]}
     if r["doc"] and r["doc"].get("ok"):
         out["moves"] = len(r["doc"]["moves"])
@@ -65,7 +67,7 @@ def one(args, kind, seed, tmp):
         out["error"] = (r["doc"] or {}).get("error") or r["stderr"]
         if r["code"] == 1:
             long = route(args.bin, world, goal, ["--seed", str(seed), "--max-moves", "60",
-                                                 "--max-states", "2000000"], 1200)
+                                                 "--max-states", "2000000"], args.timeout)
             out["connected"] = bool(long["doc"] and long["doc"].get("ok"))
         else:
             out["connected"] = None
@@ -80,13 +82,14 @@ def main():
     ap.add_argument("--pairs", type=int, default=40)
     ap.add_argument("--out", default=None)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--timeout", type=float, default=300, help="seconds per route run")
     args = ap.parse_args()
     results = []
     with tempfile.TemporaryDirectory() as tmp, \
             concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         jobs = [pool.submit(one, args, kind, seed, tmp)
                 for kind in ("tower", "bridge") for seed in range(1, args.pairs + 1)]
-        for j in jobs:
+        for j in concurrent.futures.as_completed(jobs):
             r = j.result()
             results.append(r)
             print(json.dumps(r), flush=True)
@@ -100,6 +103,7 @@ def main():
         found = [r for r in connected if "moves" in r]
         verified = [r for r in found if r["verified"]]
         bad = [r for r in rs if r["connected"] is None]
+        results.sort(key=lambda r: (r["kind"], r["seed"]))
         share = 100.0 * len(found) / len(connected) if connected else 0.0
         print(f"{kind}: {len(rs)} pairs, {len(connected)} connected, {len(found)} routed "
               f"({share:.1f} %), {len(verified)} of them pass physics; {len(bad)} errors; "
