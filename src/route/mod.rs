@@ -107,8 +107,9 @@ pub enum NoRoute {
     )]
     HemmedIn { which: String },
     #[error(
-        "no route within {max_moves} moves: the search expanded {states} states and {full_failed} \
-         planned moves failed; the nearest it got was member {} at {:.3} m from the goal \
+        "no route within {max_moves} moves: the search expanded every state it could reach \
+         ({states}), and {full_failed} planned moves failed; the nearest it got was member {} at \
+         {:.3} m from the goal \
          (a larger --max-moves, or a finer --grasp-spacing or --gamma-step, may find one){last_failure}",
         nearest.0, nearest.1
     )]

@@ -330,7 +330,7 @@ impl<'a> Search<'a> {
                 return Ok(moves_to(&trail, here, None));
             }
             if expanded_this_pass >= self.p.max_states {
-                return Err(self.exhausted(true));
+                return Err(self.exhausted(true, expanded_this_pass));
             }
             for (state, g, check, mv) in self.expand(&e.state, e.g, mode) {
                 // Breadth first in moves, the first goal state planned has the fewest.
@@ -353,7 +353,7 @@ impl<'a> Search<'a> {
                 });
             }
         }
-        Err(self.exhausted(false))
+        Err(self.exhausted(false, expanded_this_pass))
     }
 
     /// The moves out of `state` in the optimistic graph: successor, cost so far, the cheap
@@ -595,9 +595,9 @@ impl<'a> Search<'a> {
         }
     }
 
-    /// Why a pass found no route: the state limit (`limit`) or every state within the move
-    /// limit expanded.
-    fn exhausted(&self, limit: bool) -> NoRoute {
+    /// Why a pass that expanded `expanded` states found no route: the state limit (`limit`)
+    /// or every state within the move limit expanded.
+    fn exhausted(&self, limit: bool, expanded: usize) -> NoRoute {
         let (d, pole) = self.nearest.unwrap_or((f64::INFINITY, 0));
         let nearest = (self.p.world.poles[pole].id.clone(), d);
         if limit {
@@ -608,7 +608,7 @@ impl<'a> Search<'a> {
         } else {
             NoRoute::Exhausted {
                 max_moves: self.p.max_moves,
-                states: self.stats.states_expanded,
+                states: expanded,
                 full_failed: self.stats.full_failed,
                 nearest,
                 last_failure: self.last_failure.as_ref().map_or(String::new(), |f| {
