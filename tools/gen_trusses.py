@@ -43,59 +43,21 @@ import sys
 import tempfile
 import textwrap
 
-# ---------------------------------------------------------------------------- vectors
-
-
-def sub(a, b):
-    return [a[i] - b[i] for i in range(3)]
-
-
-def add(a, b):
-    return [a[i] + b[i] for i in range(3)]
-
-
-def scale(a, s):
-    return [x * s for x in a]
-
-
-def dot(a, b):
-    return sum(a[i] * b[i] for i in range(3))
+# The vector helpers and eq. 3's γ solver of the shipped paper worlds' generator.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from gen_worlds import add, dot, norm, ry, rz, scale, sub, unit  # noqa: E402
+from gen_worlds import gamma_for as gamma_for_rad  # noqa: E402
 
 
 def cross(a, b):
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
-def norm(a):
-    return math.sqrt(dot(a, a))
-
-
-def unit(a):
-    return scale(a, 1.0 / norm(a))
-
-
-def rz(a, v):
-    c, s = math.cos(a), math.sin(a)
-    return [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]]
-
-
-def ry(b, v):
-    c, s = math.cos(b), math.sin(b)
-    return [c * v[0] + s * v[2], v[1], -s * v[0] + c * v[2]]
-
-
 def gamma_for(n, approach):
     """gamma (deg) that turns the z axis of eq. 3's frame for pole direction n closest to
-    `approach`: in the frame Rz(a) Ry(b), Rx(gamma) e_z = (0, -sin g, cos g). The same
-    gamma, as a pole's roll_deg, turns a square section's z face normal onto `approach`."""
-    n = unit(n)
-    if n[0] ** 2 + n[1] ** 2 <= 1e-18:
-        a = 0.0
-    else:
-        a = math.atan2(n[1], n[0])
-    b = -math.atan2(n[2], math.sqrt(max(0.0, 1.0 - n[2] ** 2)))
-    local = ry(-b, rz(-a, approach))
-    return math.degrees(math.atan2(-local[1], local[2]))
+    `approach`. The same gamma, as a pole's roll_deg, turns a square section's z face
+    normal onto `approach`."""
+    return math.degrees(gamma_for_rad(unit(n), approach))
 
 
 def num(x):

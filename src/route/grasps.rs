@@ -342,7 +342,7 @@ impl Grasps {
 }
 
 /// |a − b| on the circle, degrees.
-pub fn angle_between_deg(a: f64, b: f64) -> f64 {
+fn angle_between_deg(a: f64, b: f64) -> f64 {
     let d = (a - b).rem_euclid(360.0);
     d.min(360.0 - d)
 }

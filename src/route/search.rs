@@ -201,7 +201,7 @@ impl<'a> Search<'a> {
         );
         Search {
             hops,
-            span: reach[0].span().max(reach[1].span()),
+            span,
             reach,
             p,
             grasps,
